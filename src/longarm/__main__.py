@@ -1,0 +1,7 @@
+"""``python -m longarm``: the same as the ``longarm`` console script."""
+
+import sys
+
+from longarm.cli import main
+
+sys.exit(main())

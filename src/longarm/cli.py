@@ -1,0 +1,184 @@
+"""The ``longarm`` command: one thin function per subcommand over the public API.
+
+Errors that longarm raises on purpose (:class:`~longarm.errors.LongArmError`) are printed as one
+line, ``longarm: error: ...``, with exit status 2; no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from longarm.errors import LongArmError
+
+__all__ = ["main"]
+
+_BENCHES = {
+    "ik": "analytic IK, all 8 branches, vs EAIK, Pinocchio CLIK and roboticstoolbox ik_LM",
+    "path": "sampling the paper's 12,001-sample path vs scipy BSpline + RotationSpline",
+    "plan": "the whole paper pipeline vs roboticstoolbox ctraj + ik_LM",
+}
+
+
+def _add_robot_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--robot",
+        type=Path,
+        default=None,
+        help="robot data file (.toml) or its folder (default: the built-in robots/long_arm)",
+    )
+
+
+def _cmd_urdf(args: argparse.Namespace) -> int:
+    from longarm.robot_data import load_robot_data
+    from longarm.urdf import urdf_text, write_urdf
+
+    data = load_robot_data(args.robot)
+    out = args.out if args.out is not None else data.source.with_suffix(".urdf")
+    if args.check:
+        current = out.read_text(encoding="utf-8") if out.is_file() else None
+        if current != urdf_text(data):
+            print(f"{out} is out of date with {data.source}: run `longarm urdf`", file=sys.stderr)
+            return 1
+        print(f"{out} is up to date")
+        return 0
+    path = write_urdf(data, out)
+    print(f"wrote {path}")
+    return 0
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from longarm.model import LongArm
+    from longarm.validation import (
+        fk_three_way,
+        format_fk_report,
+        format_jacobian_report,
+        jacobian_check,
+    )
+
+    arm = LongArm.load(args.robot)
+    progress = not args.quiet
+    print(f"Validating {arm}")
+    fk = fk_three_way(arm, n=args.samples, seed=args.seed, progress=progress)
+    print(format_fk_report(fk))
+    jac = jacobian_check(arm, n=min(args.samples, 500), seed=args.seed + 1, progress=progress)
+    print(format_jacobian_report(jac))
+    ok = fk.worst_m <= args.tol_m and fk.worst_rad <= args.tol_rad
+    ok &= jac.jacobian_fd <= args.tol_fd and jac.jacobian_dot_fd <= args.tol_fd
+    ok &= jac.jacobian_vs_pinocchio <= 1e-10 and jac.jacobian_dot_vs_pinocchio <= 1e-10
+    extra = _validate_extensions(arm, args)
+    ok &= extra
+    print(
+        "PASS" if ok else "FAIL",
+        f"(tolerances: {args.tol_m:g} m, {args.tol_rad:g} rad, FD {args.tol_fd:g})",
+    )
+    return 0 if ok else 1
+
+
+def _validate_extensions(arm, args: argparse.Namespace) -> bool:
+    """Later parts of ``longarm validate`` (the IK round trip), when available."""
+    try:
+        from longarm.validation_ik import run_ik_validation
+    except ImportError:
+        return True
+    return run_ik_validation(arm, n=args.samples, seed=args.seed, progress=not args.quiet)
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    if args.name not in _BENCHES:
+        known = ", ".join(sorted(_BENCHES))
+        raise LongArmError(
+            f"unknown benchmark {args.name!r}; expected one of: {known}", value=args.name
+        )
+    try:
+        module = importlib.import_module(f"longarm.bench.{args.name}")
+    except ModuleNotFoundError as exc:
+        if exc.name == f"longarm.bench.{args.name}":
+            raise LongArmError(
+                f"benchmark {args.name!r} is not available yet", value=args.name
+            ) from None
+        raise
+    return int(module.main(list(args.bench_args)))
+
+
+def _parser() -> argparse.ArgumentParser:
+    from longarm import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="longarm",
+        description="Smooth 6-DoF B-spline tool paths and joint trajectories for a long 7-joint arm.",
+    )
+    parser.add_argument("--version", action="version", version=f"longarm {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("urdf", help="generate the URDF from the robot data file")
+    _add_robot_arg(p)
+    p.add_argument(
+        "--out", type=Path, default=None, help="output file (default: beside the data file)"
+    )
+    p.add_argument("--check", action="store_true", help="only check that the URDF is up to date")
+    p.set_defaults(func=_cmd_urdf)
+
+    p = sub.add_parser(
+        "validate", help="cross-validate FK (DH / Pinocchio / yourdfpy) and Jacobians"
+    )
+    _add_robot_arg(p)
+    p.add_argument(
+        "--samples", type=_positive_int, default=500, help="random configurations (default 500)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument(
+        "--tol-m", type=float, default=1e-12, help="position tolerance [m] (default 1e-12)"
+    )
+    p.add_argument(
+        "--tol-rad", type=float, default=1e-12, help="rotation tolerance [rad] (default 1e-12)"
+    )
+    p.add_argument(
+        "--tol-fd", type=float, default=1e-6, help="finite-difference tolerance (default 1e-6)"
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.set_defaults(func=_cmd_validate)
+
+    p = sub.add_parser(
+        "bench",
+        help="side-by-side benchmarks against peer libraries",
+        description="Benchmarks: " + "; ".join(f"{k}: {v}" for k, v in _BENCHES.items()),
+    )
+    p.add_argument("name", help=f"one of: {', '.join(_BENCHES)}")
+    p.add_argument(
+        "bench_args", nargs=argparse.REMAINDER, help="options of that benchmark (see --help)"
+    )
+    p.set_defaults(func=_cmd_bench)
+
+    return parser
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``longarm`` console script. Returns the exit status."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except LongArmError as exc:
+        print(f"longarm: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("longarm: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

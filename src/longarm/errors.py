@@ -1,0 +1,109 @@
+"""The longarm exception family.
+
+Every error longarm raises on purpose derives from :class:`LongArmError` and carries the
+offending value (``err.value``) and, where there is one, the name of the field or argument
+(``err.field``), so that callers can react to it without parsing the message.
+
+The subclasses also derive from the matching built-in (``ValueError``), so code written against
+plain Python conventions still catches them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "InputError",
+    "JointLimitError",
+    "LongArmError",
+    "PathContinuityError",
+    "RobotDataError",
+    "SingularityError",
+    "UnreachableError",
+    "WaypointError",
+]
+
+
+class LongArmError(Exception):
+    """Root of every error longarm raises on purpose.
+
+    Attributes:
+        value: the offending value (may be ``None`` when there is no single value).
+        field: the name of the argument or data field that was wrong, or ``None``.
+    """
+
+    def __init__(self, message: str, *, value: Any = None, field: str | None = None) -> None:
+        super().__init__(message)
+        self.value = value
+        self.field = field
+
+
+class InputError(LongArmError, ValueError):
+    """An argument passed to the Python API has the wrong shape, type or value."""
+
+
+class RobotDataError(LongArmError, ValueError):
+    """The robot data file is missing, malformed, or holds a physically impossible value.
+
+    Attributes:
+        path: the data file.
+    """
+
+    def __init__(
+        self, message: str, *, path: Path | str | None, field: str | None, value: Any = None
+    ) -> None:
+        where = f"{path}: " if path is not None else ""
+        what = f"field '{field}': " if field else ""
+        super().__init__(f"{where}{what}{message}", value=value, field=field)
+        self.path = Path(path) if path is not None else None
+
+
+class WaypointError(LongArmError, ValueError):
+    """A waypoint (or a waypoints file) is malformed.
+
+    Attributes:
+        path: the waypoints file, or ``None`` for waypoints built in Python.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        field: str | None = None,
+        value: Any = None,
+        path: Path | str | None = None,
+    ) -> None:
+        where = f"{path}: " if path is not None else ""
+        what = f"{field}: " if field else ""
+        super().__init__(f"{where}{what}{message}", value=value, field=field)
+        self.path = Path(path) if path is not None else None
+
+
+class UnreachableError(LongArmError, ValueError):
+    """A tool pose cannot be reached: the wrist centre is out of reach, or every solution is
+    outside the joint limits. ``value`` is the offending pose (or the index of the sample)."""
+
+
+class JointLimitError(LongArmError, ValueError):
+    """A joint position, velocity, acceleration or jerk limit is exceeded."""
+
+
+class PathContinuityError(LongArmError, RuntimeError):
+    """A joint path cannot be continued without a jump larger than the allowed step.
+
+    Attributes:
+        sample: index of the sample where continuity broke.
+        joint: 1-based number of the joint with the largest move.
+        step: the size of that move [rad].
+    """
+
+    def __init__(self, message: str, *, sample: int, joint: int, step: float) -> None:
+        super().__init__(message, value=step, field=f"joint{joint}")
+        self.sample = sample
+        self.joint = joint
+        self.step = step
+
+
+class SingularityError(LongArmError, ValueError):
+    """The Jacobian is singular (or too ill-conditioned) where it must be inverted."""

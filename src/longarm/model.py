@@ -1,0 +1,275 @@
+"""The long arm as a Pinocchio model: forward kinematics, Jacobian and its time derivative.
+
+Pinocchio (on the URDF generated from the robot data) is the reference. For a batch of
+configurations the same chain is evaluated in vectorised numpy from the Pinocchio model's own
+joint placements (no Python loop of Pinocchio calls), so that a 12,001-sample path costs a few
+milliseconds; the tests check both against each other, against the product of DH matrices and
+against yourdfpy.
+
+Frames: the world frame is DH frame 0 (z up, at the foot of the column); ``tool`` is the TCP
+(DH frame 7); ``wrist_centre`` is point A (DH frame 4). Jacobians are in LOCAL_WORLD_ALIGNED
+form: rows ``[v; omega]`` of the TCP, world axes, ``v`` the velocity of the TCP point [m/s] and
+``omega`` the angular velocity [rad/s].
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from longarm._checks import as_batch
+from longarm.errors import InputError, RobotDataError
+from longarm.robot_data import RobotData, load_robot_data
+from longarm.urdf import urdf_text
+
+__all__ = ["TOOL_FRAME", "WRIST_FRAME", "LongArm", "pose_error", "rotation_angle_between"]
+
+#: Name of the TCP frame in the URDF / Pinocchio model.
+TOOL_FRAME = "tool"
+#: Name of the wrist-centre frame (point A) in the URDF / Pinocchio model.
+WRIST_FRAME = "wrist_centre"
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+def rotation_angle_between(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
+    """Angle of the rotation ``R_a^T R_b`` [rad], accurate near 0 and near pi.
+
+    Args:
+        R_a, R_b: rotations (..., 3, 3), broadcast against each other.
+    """
+    R = np.swapaxes(R_a, -1, -2) @ R_b
+    s = 0.5 * np.linalg.norm(
+        np.stack(
+            [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]],
+            -1,
+        ),
+        axis=-1,
+    )
+    c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
+    return np.arctan2(s, c)
+
+
+def pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distance between poses: position error [m] and rotation angle [rad], shape (...,).
+
+    Args:
+        T_a, T_b: homogeneous transforms (..., 4, 4).
+    """
+    dp = np.linalg.norm(T_a[..., :3, 3] - T_b[..., :3, 3], axis=-1)
+    return dp, rotation_angle_between(T_a[..., :3, :3], T_b[..., :3, :3])
+
+
+class LongArm:
+    """The long arm: its data, its Pinocchio model, and batched kinematics.
+
+    Build it with :meth:`load` (the robot in ``robots/long_arm``, through its committed URDF) or
+    :meth:`from_data` (any :class:`~longarm.robot_data.RobotData`, URDF generated in memory).
+
+    Attributes:
+        robot_data: the validated data file.
+        model: Pinocchio model (7 revolute joints ``joint1`` .. ``joint7``).
+        data: Pinocchio data for ``model`` (used by the single-configuration calls; not
+            thread-safe).
+        urdf: the URDF text the model was built from.
+        urdf_path: the URDF file, or ``None`` when built in memory.
+        tool_frame_id, wrist_frame_id: Pinocchio frame indices of ``tool`` and ``wrist_centre``.
+    """
+
+    n_joints = 7
+
+    def __init__(self, robot_data: RobotData, urdf: str, urdf_path: Path | None = None) -> None:
+        self.robot_data = robot_data
+        self.urdf = urdf
+        self.urdf_path = urdf_path
+        self.model = pin.buildModelFromXML(urdf)
+        self.data = self.model.createData()
+        if self.model.nq != self.n_joints or self.model.nv != self.n_joints:
+            raise RobotDataError(
+                f"expected a model with {self.n_joints} joint coordinates, got nq={self.model.nq}",
+                path=urdf_path,
+                field="joints",
+                value=self.model.nq,
+            )
+        for k in range(1, self.model.njoints):
+            if self.model.joints[k].shortname() != "JointModelRZ":
+                raise RobotDataError(
+                    f"joint {self.model.names[k]} is {self.model.joints[k].shortname()}, "
+                    "expected a revolute joint about its z axis",
+                    path=urdf_path,
+                    field=self.model.names[k],
+                )
+        self.tool_frame_id = self.model.getFrameId(TOOL_FRAME)
+        self.wrist_frame_id = self.model.getFrameId(WRIST_FRAME)
+        # The chain as plain arrays for the vectorised batch evaluation.
+        self._joint_placements = np.array(
+            [self.model.jointPlacements[k].homogeneous for k in range(1, self.model.njoints)]
+        )
+        self._frame_in_joint = {}
+        for fid in (self.tool_frame_id, self.wrist_frame_id):
+            frame = self.model.frames[fid]
+            self._frame_in_joint[fid] = (frame.parentJoint, frame.placement.homogeneous.copy())
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def load(cls, robot: str | Path | None = None) -> LongArm:
+        """Load a robot from its data file and the URDF beside it.
+
+        Args:
+            robot: the data file (``.toml``) or its folder; ``None`` for the built-in long arm
+                (``robots/long_arm``). The URDF is the file of the same name with ``.urdf``;
+                when it is missing, it is generated in memory from the data file.
+        """
+        robot_data = load_robot_data(robot)
+        urdf_path = robot_data.source.with_suffix(".urdf")
+        if urdf_path.is_file():
+            return cls(robot_data, urdf_path.read_text(encoding="utf-8"), urdf_path)
+        return cls(robot_data, urdf_text(robot_data))
+
+    @classmethod
+    def from_data(cls, robot_data: RobotData) -> LongArm:
+        """Build the model from data, with the URDF generated in memory."""
+        return cls(robot_data, urdf_text(robot_data))
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def joint2_angles(self) -> tuple[float, ...]:
+        """The discrete angles joint 2 may be locked to [rad]."""
+        return self.robot_data.joint2_angles
+
+    @property
+    def q_lower(self) -> np.ndarray:
+        """Lower joint position limits (7,) [rad]."""
+        return self.robot_data.q_lower
+
+    @property
+    def q_upper(self) -> np.ndarray:
+        """Upper joint position limits (7,) [rad]."""
+        return self.robot_data.q_upper
+
+    # ------------------------------------------------------------------ kinematics
+    def _q(self, q: np.ndarray, name: str = "q") -> tuple[np.ndarray, bool]:
+        return as_batch(q, name, (self.n_joints,))
+
+    def joint_frames(self, q: np.ndarray) -> np.ndarray:
+        """World poses of the seven joint frames, ``T_world_joint_i`` (N, 7, 4, 4) [m].
+
+        Joint frame i is URDF link ``link_i`` (its z axis is joint i's axis). Vectorised.
+
+        Args:
+            q: joint angles (N, 7) or (7,) [rad]; a single q gives (7, 4, 4).
+        """
+        qb, single = self._q(q)
+        out = self._chain(qb)
+        return out[0] if single else out
+
+    def _chain(self, qb: np.ndarray) -> np.ndarray:
+        n = qb.shape[0]
+        c, s = np.cos(qb), np.sin(qb)
+        Rz = np.zeros((n, self.n_joints, 4, 4))
+        Rz[..., 0, 0] = c
+        Rz[..., 0, 1] = -s
+        Rz[..., 1, 0] = s
+        Rz[..., 1, 1] = c
+        Rz[..., 2, 2] = 1.0
+        Rz[..., 3, 3] = 1.0
+        out = np.empty((n, self.n_joints, 4, 4))
+        T = np.broadcast_to(np.eye(4), (n, 4, 4))
+        for i in range(self.n_joints):
+            T = (T @ self._joint_placements[i]) @ Rz[:, i]
+            out[:, i] = T
+        return out
+
+    def _frame(self, chain: np.ndarray, frame_id: int) -> np.ndarray:
+        parent, placement = self._frame_in_joint[frame_id]
+        return chain[:, parent - 1] @ placement
+
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        """Pose of the tool in the world, ``T_world_tool``.
+
+        Args:
+            q: joint angles (7,) or (N, 7) [rad].
+
+        Returns:
+            (4, 4) or (N, 4, 4) homogeneous transforms [m].
+        """
+        qb, single = self._q(q)
+        if single:
+            pin.framesForwardKinematics(self.model, self.data, qb[0])
+            return self.data.oMf[self.tool_frame_id].homogeneous.copy()
+        return self._frame(self._chain(qb), self.tool_frame_id)
+
+    def wrist_centre(self, q: np.ndarray) -> np.ndarray:
+        """Position of point A (wrist centre) in the world, ``p_world_wrist`` (3,) or (N, 3) [m]."""
+        qb, single = self._q(q)
+        p = self._frame(self._chain(qb), self.wrist_frame_id)[:, :3, 3]
+        return p[0] if single else p
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """TCP Jacobian in LOCAL_WORLD_ALIGNED form, rows ``[v; omega]``.
+
+        ``[v; omega] = J(q) dq`` with ``v`` the TCP velocity [m/s] and ``omega`` the tool's
+        angular velocity [rad/s], both in world axes.
+
+        Args:
+            q: joint angles (7,) or (N, 7) [rad].
+
+        Returns:
+            (6, 7) or (N, 6, 7).
+        """
+        qb, single = self._q(q)
+        if single:
+            J = pin.computeFrameJacobian(self.model, self.data, qb[0], self.tool_frame_id, _LWA)
+            return np.array(J)
+        chain = self._chain(qb)
+        z, p = chain[:, :, :3, 2], chain[:, :, :3, 3]
+        p_tool = self._frame(chain, self.tool_frame_id)[:, :3, 3]
+        J = np.empty((qb.shape[0], 6, self.n_joints))
+        J[:, :3] = np.cross(z, p_tool[:, None, :] - p).transpose(0, 2, 1)
+        J[:, 3:] = z.transpose(0, 2, 1)
+        return J
+
+    def jacobian_dot(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """Time derivative of :meth:`jacobian` along a joint velocity.
+
+        ``dJ/dt = d/dt J(q(t))`` with ``dq/dt = dq``, so that the TCP's classical acceleration
+        is ``[a; alpha] = J ddq + Jdot dq`` (world axes, [m/s^2] and [rad/s^2]).
+
+        Args:
+            q: joint angles (7,) or (N, 7) [rad].
+            dq: joint velocities, same shape [rad/s].
+
+        Returns:
+            (6, 7) or (N, 6, 7) [1/s].
+        """
+        qb, single = self._q(q)
+        dqb, single_dq = as_batch(dq, "dq", (self.n_joints,))
+        if qb.shape != dqb.shape:
+            raise InputError(
+                f"dq must have the same shape as q {qb.shape[-1:] if single else qb.shape}, "
+                f"got {dqb.shape[-1:] if single_dq else dqb.shape}",
+                value=dq,
+                field="dq",
+            )
+        chain = self._chain(qb)
+        z, p = chain[:, :, :3, 2], chain[:, :, :3, 3]
+        p_tool = self._frame(chain, self.tool_frame_id)[:, :3, 3]
+        w_cols = dqb[:, :, None] * z  # angular velocity contributed by each joint
+        # angular velocity of the link *before* each joint: sum over the joints upstream
+        w_before = np.cumsum(w_cols, axis=1) - w_cols
+        c_cols = np.cross(w_cols, p)
+        c_before = np.cumsum(c_cols, axis=1) - c_cols
+        dz = np.cross(w_before, z)
+        dp = np.cross(w_before, p) - c_before  # velocity of each joint frame origin
+        arm = p_tool[:, None, :] - p
+        dp_tool = np.einsum("nij,nj->ni", np.cross(z, arm).transpose(0, 2, 1), dqb)
+        Jd = np.empty((qb.shape[0], 6, self.n_joints))
+        Jd[:, :3] = (np.cross(dz, arm) + np.cross(z, dp_tool[:, None, :] - dp)).transpose(0, 2, 1)
+        Jd[:, 3:] = dz.transpose(0, 2, 1)
+        return Jd[0] if single else Jd
+
+    def __repr__(self) -> str:
+        src = self.urdf_path if self.urdf_path is not None else "<in memory>"
+        return f"LongArm({self.robot_data.name!r}, urdf={src})"

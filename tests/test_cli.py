@@ -1,0 +1,69 @@
+"""The ``longarm`` command: urdf, validate, errors as one line with exit status 2."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from longarm.cli import main
+from longarm.robot_data import default_robot_file
+
+
+@pytest.fixture
+def robot_copy(tmp_path):
+    path = tmp_path / "arm.toml"
+    path.write_text(default_robot_file().read_text())
+    return path
+
+
+def test_urdf_check_on_the_committed_file(capsys):
+    assert main(["urdf", "--check"]) == 0
+    assert "is up to date" in capsys.readouterr().out
+
+
+def test_urdf_writes_beside_the_data_and_check_detects_stale(robot_copy, capsys):
+    assert main(["urdf", "--robot", str(robot_copy), "--check"]) == 1  # not there yet
+    assert main(["urdf", "--robot", str(robot_copy)]) == 0
+    urdf = robot_copy.with_suffix(".urdf")
+    assert urdf.is_file()
+    assert main(["urdf", "--robot", str(robot_copy), "--check"]) == 0
+    robot_copy.write_text(robot_copy.read_text().replace("L4 = 5.3 ", "L4 = 5.4 "))
+    assert main(["urdf", "--robot", str(robot_copy), "--check"]) == 1
+    assert "out of date" in capsys.readouterr().err
+
+
+def test_validate_passes_and_reports(capsys):
+    assert main(["validate", "--samples", "20", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "Pinocchio vs DH product" in out and "yourdfpy" in out and "PASS" in out
+    assert "(5.300000, -0.000000, 11.700000)" in out or "(5.300000, 0.000000, 11.700000)" in out
+
+
+def test_validate_fails_on_a_tolerance_it_cannot_meet(capsys):
+    assert main(["validate", "--samples", "5", "--quiet", "--tol-m", "1e-30"]) == 1
+    assert "FAIL" in capsys.readouterr().out
+
+
+def test_bad_data_file_is_one_line_exit_2(robot_copy, capsys):
+    robot_copy.write_text(robot_copy.read_text().replace("L2 = 5.0 ", "L2 = -5.0 "))
+    assert main(["validate", "--robot", str(robot_copy)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert "arm.toml: field 'lengths.L2'" in err and "-5.0" in err
+
+
+def test_unknown_benchmark_is_one_line_error(capsys):
+    assert main(["bench", "nonsense"]) == 2
+    assert "unknown benchmark 'nonsense'" in capsys.readouterr().err
+
+
+def test_console_entry_point_runs():
+    out = subprocess.run(
+        [sys.executable, "-m", "longarm", "urdf", "--check"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 0, out.stderr
