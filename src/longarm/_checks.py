@@ -6,6 +6,7 @@ the argument, the value's shape or content, and what was expected.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -92,6 +93,9 @@ def as_transform(
     Checks finiteness, an orthonormal rotation block with det +1 (to ``tol``), and a last row of
     ``[0, 0, 0, 1]``. Returns the batch ``(N, 4, 4)`` and whether the input was a single pose.
     """
+    if isinstance(value, np.ndarray) and value.shape == (4, 4) and value.dtype == np.float64:
+        _check_single_transform(value, name, tol)  # fast path for one pose: floats, no temporaries
+        return value[None], True
     T, single = as_batch(value, name, (4, 4))
     bottom = T[:, 3, :]
     bad = np.flatnonzero(np.any(np.abs(bottom - np.array([0.0, 0.0, 0.0, 1.0])) > tol, axis=1))
@@ -106,17 +110,66 @@ def as_transform(
     return T, single
 
 
+def _check_single_transform(T: np.ndarray, name: str, tol: float) -> None:
+    rows = T.tolist()
+    if not all(math.isfinite(x) for row in rows for x in row):
+        as_finite_array(T, name)  # raises with the index of the bad value
+    (a, b, c, _), (d, e, f, _), (g, h, i, _), bottom = rows
+    if any(abs(x - y) > tol for x, y in zip(bottom, (0.0, 0.0, 0.0, 1.0), strict=True)):
+        raise InputError(
+            f"{name} must have last row [0, 0, 0, 1], got {bottom}", value=T, field=name
+        )
+    err = max(
+        abs(a * a + d * d + g * g - 1.0),
+        abs(b * b + e * e + h * h - 1.0),
+        abs(c * c + f * f + i * i - 1.0),
+        abs(a * b + d * e + g * h),
+        abs(a * c + d * f + g * i),
+        abs(b * c + e * f + h * i),
+    )
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    if err > tol or det < 0:
+        raise InputError(
+            f"{name} rotation is not orthonormal with det +1 "
+            f"(max |R^T R - I| = {err:.3g}, det = {det:.6g}, tolerance {tol:g})",
+            value=T,
+            field=name,
+        )
+
+
 def _check_rotation(R: np.ndarray, name: str, tol: float, value: Any, single: bool = False) -> None:
+    # elementwise on the columns: much faster than batched 3x3 products for large N
     Rb = R.reshape(-1, 3, 3)
-    err = np.abs(np.einsum("nji,njk->nik", Rb, Rb) - np.eye(3)).max(axis=(1, 2))
-    det = np.linalg.det(Rb)
-    bad = np.flatnonzero((err > tol) | (det < 0))
-    if bad.size:
-        i = int(bad[0])
+    c0, c1, c2 = Rb[:, :, 0], Rb[:, :, 1], Rb[:, :, 2]
+
+    def dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return u[:, 0] * v[:, 0] + u[:, 1] * v[:, 1] + u[:, 2] * v[:, 2]
+
+    err = np.abs(dot(c0, c0) - 1.0)
+    for e in (
+        np.abs(dot(c1, c1) - 1.0),
+        np.abs(dot(c2, c2) - 1.0),
+        np.abs(dot(c0, c1)),
+        np.abs(dot(c0, c2)),
+        np.abs(dot(c1, c2)),
+    ):
+        np.maximum(err, e, out=err)
+    cross = np.stack(
+        [
+            c1[:, 1] * c2[:, 2] - c1[:, 2] * c2[:, 1],
+            c1[:, 2] * c2[:, 0] - c1[:, 0] * c2[:, 2],
+            c1[:, 0] * c2[:, 1] - c1[:, 1] * c2[:, 0],
+        ],
+        axis=1,
+    )
+    det = dot(c0, cross)
+    bad = (err > tol) | (det < 0)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
         where = "" if (single or Rb.shape[0] == 1) else f"[{i}]"
         raise InputError(
             f"{name}{where} rotation is not orthonormal with det +1 "
-            f"(|R^T R - I| = {err[i]:.3g}, det = {det[i]:.6g}, tolerance {tol:g})",
+            f"(max |R^T R - I| = {err[i]:.3g}, det = {det[i]:.6g}, tolerance {tol:g})",
             value=value,
             field=name,
         )

@@ -32,6 +32,8 @@ TOOL_FRAME = "tool"
 WRIST_FRAME = "wrist_centre"
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+#: Batches up to this size are evaluated by Pinocchio one by one (faster than numpy for few).
+_PINOCCHIO_BATCH_MAX = 16
 
 
 def rotation_angle_between(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
@@ -101,6 +103,7 @@ class LongArm:
                     path=urdf_path,
                     field=self.model.names[k],
                 )
+        self._ik = None
         self.tool_frame_id = self.model.getFrameId(TOOL_FRAME)
         self.wrist_frame_id = self.model.getFrameId(WRIST_FRAME)
         # The chain as plain arrays for the vectorised batch evaluation.
@@ -165,26 +168,30 @@ class LongArm:
         out = self._chain(qb)
         return out[0] if single else out
 
-    def _chain(self, qb: np.ndarray) -> np.ndarray:
+    def _chain(self, qb: np.ndarray, *, last_only: bool = False) -> np.ndarray:
+        """``T_world_joint_i`` for all i (N, 7, 4, 4), or only joint 7's (N, 1, 4, 4)."""
+        # T_i = T_{i-1} @ P_i @ Rz(q_i). The constant product is one GEMM over the stacked rows
+        # ((4N, 4) @ (4, 4)); Rz(q) only mixes columns 0 and 1.
         n = qb.shape[0]
         c, s = np.cos(qb), np.sin(qb)
-        Rz = np.zeros((n, self.n_joints, 4, 4))
-        Rz[..., 0, 0] = c
-        Rz[..., 0, 1] = -s
-        Rz[..., 1, 0] = s
-        Rz[..., 1, 1] = c
-        Rz[..., 2, 2] = 1.0
-        Rz[..., 3, 3] = 1.0
-        out = np.empty((n, self.n_joints, 4, 4))
-        T = np.broadcast_to(np.eye(4), (n, 4, 4))
+        out = np.empty((n, 1 if last_only else self.n_joints, 4, 4))
+        T = np.broadcast_to(self._joint_placements[0], (n, 4, 4))
         for i in range(self.n_joints):
-            T = (T @ self._joint_placements[i]) @ Rz[:, i]
-            out[:, i] = T
+            if i:
+                T = (T.reshape(-1, 4) @ self._joint_placements[i]).reshape(n, 4, 4)
+            Ti = out[:, 0] if last_only else out[:, i]
+            ci, si = c[:, i, None], s[:, i, None]
+            Ti[:, :, 0] = ci * T[:, :, 0] + si * T[:, :, 1]
+            Ti[:, :, 1] = ci * T[:, :, 1] - si * T[:, :, 0]
+            Ti[:, :, 2:] = T[:, :, 2:]
+            T = Ti
         return out
 
     def _frame(self, chain: np.ndarray, frame_id: int) -> np.ndarray:
         parent, placement = self._frame_in_joint[frame_id]
-        return chain[:, parent - 1] @ placement
+        n = chain.shape[0]
+        T_parent = chain[:, -1] if chain.shape[1] == 1 else chain[:, parent - 1]
+        return (T_parent.reshape(-1, 4) @ placement).reshape(n, 4, 4)
 
     def fk(self, q: np.ndarray) -> np.ndarray:
         """Pose of the tool in the world, ``T_world_tool``.
@@ -199,7 +206,13 @@ class LongArm:
         if single:
             pin.framesForwardKinematics(self.model, self.data, qb[0])
             return self.data.oMf[self.tool_frame_id].homogeneous.copy()
-        return self._frame(self._chain(qb), self.tool_frame_id)
+        if qb.shape[0] <= _PINOCCHIO_BATCH_MAX:  # a handful: Pinocchio's C++ beats numpy's overhead
+            out = np.empty((qb.shape[0], 4, 4))
+            for k, qk in enumerate(qb):
+                pin.framesForwardKinematics(self.model, self.data, qk)
+                out[k] = self.data.oMf[self.tool_frame_id].homogeneous
+            return out
+        return self._frame(self._chain(qb, last_only=True), self.tool_frame_id)
 
     def wrist_centre(self, q: np.ndarray) -> np.ndarray:
         """Position of point A (wrist centre) in the world, ``p_world_wrist`` (3,) or (N, 3) [m]."""
@@ -269,6 +282,92 @@ class LongArm:
         Jd[:, :3] = (np.cross(dz, arm) + np.cross(z, dp_tool[:, None, :] - dp)).transpose(0, 2, 1)
         Jd[:, 3:] = dz.transpose(0, 2, 1)
         return Jd[0] if single else Jd
+
+    # ------------------------------------------------------------------ inverse kinematics
+    @property
+    def ik_solver(self):
+        """The analytic (Pieper) IK of this arm, :class:`longarm.ik.PieperIK` (built once)."""
+        if self._ik is None:
+            from longarm.ik import PieperIK  # downstream module: imported on first use
+
+            self._ik = PieperIK(self)
+        return self._ik
+
+    def ik(
+        self,
+        T_world_tool: np.ndarray,
+        q2: float,
+        *,
+        q_ref: np.ndarray | None = None,
+        enforce_limits: bool = False,
+        residual: bool = True,
+        on_unreachable: str = "raise",
+    ):
+        """All eight analytic IK branches with joint 2 locked at ``q2``.
+
+        Args:
+            T_world_tool: tool pose (4, 4) or poses (N, 4, 4) [m].
+            q2: joint-2 angle [rad], one of :attr:`joint2_angles`.
+            q_ref: reference configuration (7,) or (N, 7) [rad] for the free angle at an exact
+                singularity (q1 with the wrist centre on the joint-1 axis, q5 with the wrist
+                aligned); default zeros.
+            enforce_limits: put NaN (reason ``OUTSIDE_LIMITS``) in slots outside the joint
+                position limits; by default they are kept and marked in ``within_limits``.
+            residual: compute the FK residual of every solution.
+            on_unreachable: ``"raise"`` (default): :class:`~longarm.errors.UnreachableError`
+                if a pose has no solution at all, saying why; ``"nan"``: return NaN slots.
+
+        Returns:
+            :class:`longarm.ik.IKResult` with ``q`` of shape (8, 7) or (N, 8, 7) [rad].
+        """
+        return self.ik_solver.solve(
+            T_world_tool,
+            q2,
+            q_ref=q_ref,
+            enforce_limits=enforce_limits,
+            residual=residual,
+            on_unreachable=on_unreachable,
+        )
+
+    def ik_path(
+        self,
+        T_world_tool: np.ndarray,
+        q2: float,
+        q_start: np.ndarray | str | None = None,
+        *,
+        max_step: float | None = None,
+        enforce_limits: bool = False,
+    ) -> np.ndarray:
+        """One continuous joint path (N, 7) [rad] through the poses (N, 4, 4).
+
+        Each step takes the IK solution nearest the previous one (largest single-joint move,
+        2 pi unwrapped). See :func:`longarm.ik_path.solve_path` for the arguments; use
+        :meth:`ik_path_result` for the branches taken, the steps and the singular samples.
+        """
+        return self.ik_path_result(
+            T_world_tool, q2, q_start, max_step=max_step, enforce_limits=enforce_limits
+        ).q
+
+    def ik_path_result(
+        self,
+        T_world_tool: np.ndarray,
+        q2: float,
+        q_start: np.ndarray | str | None = None,
+        *,
+        max_step: float | None = None,
+        enforce_limits: bool = False,
+    ):
+        """Like :meth:`ik_path`, returning a :class:`longarm.ik_path.IKPathResult`."""
+        from longarm.ik_path import DEFAULT_MAX_STEP, solve_path
+
+        return solve_path(
+            self.ik_solver,
+            T_world_tool,
+            q2,
+            q_start,
+            max_step=DEFAULT_MAX_STEP if max_step is None else max_step,
+            enforce_limits=enforce_limits,
+        )
 
     def __repr__(self) -> str:
         src = self.urdf_path if self.urdf_path is not None else "<in memory>"

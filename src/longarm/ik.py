@@ -1,0 +1,488 @@
+"""Pieper's analytic inverse kinematics of the long arm (paper Section 2), batched.
+
+Joint 2 is locked by the user to one of the robot's discrete angles; the other six joints are
+solved in closed form, for every branch at once and for a whole batch of poses:
+
+1. the wrist centre A is ``p_world_tool - L_tool * z_world_tool`` (joints 5, 6, 7 meet at A);
+2. q1 from ``atan2`` (shoulder *front*: link plane towards A; *back*: turned by pi);
+3. q3 and q4 from the planar two-link problem in the plane of joints 2..4 (elbow *up*/*down*);
+4. q5, q6, q7 from the wrist rotation ``R_4_7 = R_world_4^T R_world_tool``, which for this arm is
+   ``Rz(theta5) Ry(theta6) Rz(theta7)``: ZYZ Euler angles (wrist *noflip*: sin theta6 > 0, or
+   *flip*).
+
+Eight slots, index ``4 * shoulder + 2 * elbow + wrist``; labels in :data:`BRANCH_LABELS`.
+
+Numerics (tolerances are scaled to a 15 m arm): the elbow's sine comes from Heron's formula (no
+``acos`` near the stretched or folded arm); q7 is computed from the residual rotation once q5
+and q6 are known, so the pose is reproduced to rounding even within 1e-7 rad of the wrist
+singularity, where q5 and q7 are individually ill-determined. Exactly at a singularity the free
+angle (q1 with A on the joint-1 axis, q5 with the wrist aligned) is taken from a reference.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from longarm._checks import as_batch, as_transform
+from longarm.errors import InputError, RobotDataError, UnreachableError
+from longarm.model import pose_error
+
+if TYPE_CHECKING:
+    from longarm.model import LongArm
+
+__all__ = [
+    "BRANCH_LABELS",
+    "IKFailure",
+    "IKResult",
+    "PieperIK",
+    "Singularity",
+    "branch_index",
+    "wrap_angle",
+]
+
+#: Labels of the 8 slots: shoulder front/back x elbow up/down x wrist noflip/flip.
+BRANCH_LABELS: tuple[str, ...] = tuple(
+    f"{s}/{e}/{w}" for s in ("front", "back") for e in ("up", "down") for w in ("noflip", "flip")
+)
+
+#: Wrist centre within this of the reachable annulus counts as on its edge [m].
+REACH_TOL_M = 1e-10
+#: sin(elbow) / sin(theta6) below this: flagged near-singular (stretched/folded arm, wrist).
+SINGULAR_SIN_TOL = 1e-6
+#: Wrist centre closer than this to the joint-1 axis: flagged shoulder-singular [m].
+SHOULDER_TOL_M = 1e-6
+#: Below these the free angle is numerically undetermined and taken from the reference; the
+#: pose error this costs is at most about pi times the value (sin theta6), or twice it [m].
+_WRIST_LOCK_SIN = 1e-13
+_SHOULDER_LOCK_M = 1e-13
+_TWO_PI = 2.0 * np.pi
+#: q2 matches one of the robot's joint-2 angles to this [rad].
+_Q2_TOL = 1e-9
+
+
+class IKFailure(enum.IntEnum):
+    """Why a slot holds no solution (``IKResult.reason``)."""
+
+    OK = 0
+    WRIST_TOO_FAR = 1  #: wrist centre beyond the stretched arm
+    WRIST_TOO_CLOSE = 2  #: wrist centre inside the folded arm's inner circle
+    OUTSIDE_LIMITS = 3  #: solution exists but violates a joint position limit (only if enforced)
+
+
+class Singularity(enum.IntFlag):
+    """Singular cases of a solution (``IKResult.singularity``), a bit set."""
+
+    NONE = 0
+    SHOULDER = 1  #: wrist centre on the joint-1 axis: q1 free
+    ELBOW = 2  #: arm stretched or folded: elbow up and down coincide
+    WRIST = 4  #: joint 5 and joint 7 axes aligned: only q5 +- q7 determined
+
+
+def wrap_angle(x: np.ndarray) -> np.ndarray:
+    """Angles wrapped to (-pi, pi] [rad]; angles already in that range are returned unchanged."""
+    return x - _TWO_PI * np.ceil((x - np.pi) / _TWO_PI)
+
+
+def branch_index(label: str) -> int:
+    """Slot index of a branch label such as ``"front/up/noflip"``."""
+    try:
+        return BRANCH_LABELS.index(label)
+    except ValueError:
+        raise InputError(
+            f"unknown branch label {label!r}; expected one of {list(BRANCH_LABELS)}",
+            value=label,
+            field="branch",
+        ) from None
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """All eight IK branches for one pose or a batch.
+
+    Shapes are given for a batch of N poses; for a single pose the leading N is absent.
+
+    Attributes:
+        q: joint angles (N, 8, 7) [rad], wrapped to (-pi, pi]; NaN where the branch does not
+            exist (or is outside the limits, when they were enforced).
+        valid: (N, 8) bool, the slot holds a solution.
+        reason: (N, 8) :class:`IKFailure` codes.
+        singularity: (N, 8) :class:`Singularity` bit sets.
+        within_limits: (N, 8) bool, the solution respects every joint position limit.
+        residual_m, residual_rad: (N, 8) FK error of each solution against the pose
+            (position [m], rotation angle [rad]); NaN where invalid or not computed.
+        reach_excess_m: (N, 8) how far the wrist centre is outside the reachable annulus of
+            that shoulder branch [m]; 0 when reachable.
+        q2: the locked joint-2 angle [rad].
+        labels: the slot labels, :data:`BRANCH_LABELS`.
+    """
+
+    q: np.ndarray
+    valid: np.ndarray
+    reason: np.ndarray
+    singularity: np.ndarray
+    within_limits: np.ndarray
+    residual_m: np.ndarray
+    residual_rad: np.ndarray
+    reach_excess_m: np.ndarray
+    q2: float
+    labels: tuple[str, ...] = BRANCH_LABELS
+
+    def branch(self, label: str) -> np.ndarray:
+        """The solution(s) of one branch: (7,) or (N, 7) [rad]."""
+        return self.q[..., branch_index(label), :]
+
+    @property
+    def n_valid(self) -> np.ndarray:
+        """Number of valid slots per pose: () or (N,)."""
+        return self.valid.sum(axis=-1)
+
+
+class PieperIK:
+    """The analytic IK of an arm with this paper's structure (built by :class:`LongArm`).
+
+    The structure is checked from the DH table: alpha = (-pi/2, 0, 0, 0, -pi/2, pi/2, 0),
+    a1 = d2 = d3 = d4 = 0, and joints 5-7 meeting at one point (d5 = a5 = d6 = a6 = a7 = 0).
+    Lengths and theta offsets are free.
+    """
+
+    def __init__(self, arm: LongArm) -> None:
+        self.arm = arm
+        data = arm.robot_data
+        dh = data.dh_array
+        half = np.pi / 2
+        alpha_ok = np.allclose(dh[:, 3], [-half, 0.0, 0.0, 0.0, -half, half, 0.0], atol=1e-15)
+        zero_ok = np.allclose(dh[[0, 4, 5, 6], 2], 0.0, atol=0.0) and np.allclose(
+            dh[[1, 2, 3, 4, 5], 1], 0.0, atol=0.0
+        )
+        if not (alpha_ok and zero_ok):
+            raise RobotDataError(
+                "the analytic IK needs the paper's structure: alpha = (-pi/2, 0, 0, 0, -pi/2, pi/2, 0), "
+                "a1 = a5 = a6 = a7 = 0, d2..d6 = 0",
+                path=data.source,
+                field="dh",
+                value=dh,
+            )
+        self.offsets = dh[:, 0].copy()
+        self.d1 = float(dh[0, 1])
+        self.L2, self.L3, self.L4 = (float(x) for x in dh[1:4, 2])
+        self.d7 = float(dh[6, 1])
+        self.joint2_angles = tuple(data.joint2_angles)
+        self.q_lower, self.q_upper = data.q_lower, data.q_upper
+
+    def check_q2(self, q2: float) -> float:
+        """``q2`` as a float, if it is one of the robot's joint-2 angles; else an error."""
+        try:
+            q2f = float(q2)
+        except (TypeError, ValueError):
+            raise InputError(
+                f"q2 must be a number [rad], got {q2!r}", value=q2, field="q2"
+            ) from None
+        for angle in self.joint2_angles:
+            if abs(angle - q2f) <= _Q2_TOL:
+                return angle
+        allowed = ", ".join(f"{a:.6g}" for a in self.joint2_angles)
+        raise InputError(
+            f"q2 = {q2f:.6g} rad is not one of the robot's joint-2 angles [{allowed}] rad",
+            value=q2,
+            field="q2",
+        )
+
+    # -------------------------------------------------------------- the closed form
+    def solve(
+        self,
+        T_world_tool: np.ndarray,
+        q2: float,
+        *,
+        q_ref: np.ndarray | None = None,
+        enforce_limits: bool = False,
+        residual: bool = True,
+        on_unreachable: str = "raise",
+    ) -> IKResult:
+        """Every branch for a pose (4, 4) or a batch (N, 4, 4); see :meth:`LongArm.ik`."""
+        if on_unreachable not in ("raise", "nan"):
+            raise InputError(
+                f"on_unreachable must be 'raise' or 'nan', got {on_unreachable!r}",
+                value=on_unreachable,
+                field="on_unreachable",
+            )
+        T, single = as_transform(T_world_tool, "T_world_tool")
+        q2 = self.check_q2(q2)
+        n = T.shape[0]
+        if q_ref is None:
+            ref = np.zeros((n, 7))
+        else:
+            ref, _ = as_batch(q_ref, "q_ref", (7,))
+            ref = np.broadcast_to(ref, (n, 7))
+        if n == 1:
+            q, valid, reason, sing, excess = self._closed_form_single(T[0], q2, ref[0])
+        else:
+            q, valid, reason, sing, excess = self._closed_form(T, q2, ref)
+        within = np.all((q >= self.q_lower - 1e-12) & (q <= self.q_upper + 1e-12), axis=-1) & valid
+        if enforce_limits:
+            outside = valid & ~within
+            q[outside] = np.nan
+            reason[outside] = IKFailure.OUTSIDE_LIMITS
+            valid = valid & within
+        res_m = np.full((n, 8), np.nan)
+        res_r = np.full((n, 8), np.nan)
+        if residual and n == 1:
+            self._residual_one(q[0], valid[0], T[0], res_m[0], res_r[0])
+        elif residual and valid.any():
+            T_fk = self.arm.fk(q[valid])
+            T_want = np.broadcast_to(T[:, None], (n, 8, 4, 4))[valid]
+            res_m[valid], res_r[valid] = pose_error(T_fk, T_want)
+        if on_unreachable == "raise":
+            none = ~valid.any(axis=1)
+            if none.any():
+                raise self._unreachable(
+                    int(np.flatnonzero(none)[0]), T, reason, excess, single, enforce_limits
+                )
+        result = IKResult(
+            q=q,
+            valid=valid,
+            reason=reason,
+            singularity=sing,
+            within_limits=within,
+            residual_m=res_m,
+            residual_rad=res_r,
+            reach_excess_m=excess,
+            q2=q2,
+        )
+        if single:
+            result = IKResult(
+                **{
+                    k: (v[0] if isinstance(v, np.ndarray) else v)
+                    for k, v in result.__dict__.items()
+                }
+            )
+        return result
+
+    def _residual_one(self, q8, valid8, T, out_m, out_rad) -> None:
+        """FK residuals of one pose's solutions by Pinocchio (faster than numpy for 8)."""
+        model, data, fid = self.arm.model, self.arm.data, self.arm.tool_frame_id
+        target = pin.SE3(T[:3, :3], T[:3, 3])
+        for k in np.flatnonzero(valid8):
+            pin.framesForwardKinematics(model, data, q8[k])
+            err = data.oMf[fid].actInv(target)
+            out_m[k] = math.hypot(*err.translation.tolist())
+            (a, b, c), (d, e, f), (g, h, i) = err.rotation.tolist()
+            out_rad[k] = math.atan2(0.5 * math.hypot(h - f, c - g, d - b), 0.5 * (a + e + i - 1.0))
+
+    def _unreachable(self, k, T, reason, excess, single, enforce_limits) -> UnreachableError:
+        where = "the pose" if single else f"pose {k}"
+        p = T[k, :3, 3]
+        if enforce_limits and np.any(reason[k] == IKFailure.OUTSIDE_LIMITS):
+            msg = f"{where} (TCP at {np.round(p, 4).tolist()} m): every solution is outside the joint limits"
+        else:
+            far = excess[k][reason[k] == IKFailure.WRIST_TOO_FAR]
+            close = excess[k][reason[k] == IKFailure.WRIST_TOO_CLOSE]
+            parts = []
+            if far.size:
+                parts.append(f"{far.min():.4g} m beyond the stretched arm")
+            if close.size:
+                parts.append(f"{close.min():.4g} m inside the folded arm")
+            msg = (
+                f"{where} (TCP at {np.round(p, 4).tolist()} m) is out of reach: wrist centre "
+                + " / ".join(parts)
+            )
+        return UnreachableError(msg, value=k if not single else T[k], field="T_world_tool")
+
+    def _closed_form_single(self, T: np.ndarray, q2: float, ref: np.ndarray):
+        return _closed_form_single_impl(self, T, q2, ref)
+
+    def _closed_form(self, T: np.ndarray, q2: float, ref: np.ndarray):
+        """All 8 slots for a batch (n, 4, 4): q (n, 8, 7) and per-slot flags."""
+        n = T.shape[0]
+        pA = T[:, :3, 3] - self.d7 * T[:, :3, 2]
+        R = T[:, :3, :3]
+        cols = (
+            pA[:, 0],
+            pA[:, 1],
+            pA[:, 2],
+            R[:, 0, 0],
+            R[:, 0, 2],
+            R[:, 1, 0],
+            R[:, 1, 2],
+            R[:, 2, 0],
+            R[:, 2, 2],
+        )
+        r = np.hypot(pA[:, 0], pA[:, 1])
+        th1f = np.where(
+            r < _SHOULDER_LOCK_M, ref[:, 0] + self.offsets[0], np.arctan2(pA[:, 1], pA[:, 0])
+        )
+        qj = np.empty((7, n, 8))
+        valid = np.empty((n, 8), dtype=bool)
+        far = np.empty((n, 8), dtype=bool)
+        excess = np.empty((n, 8))
+        sing = np.zeros((n, 8), dtype=np.uint8)
+        shoulder_flag = np.where(r < SHOULDER_TOL_M, np.uint8(Singularity.SHOULDER), np.uint8(0))
+        for combo, (shoulder, elbow) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
+            out = _branch_pair(
+                _NP, self, q2, th1f + shoulder * np.pi, shoulder, elbow, ref[:, 4], *cols
+            )
+            slots = slice(2 * combo, 2 * combo + 2)
+            for j in range(7):
+                qj[j, :, 2 * combo] = out[0][j]
+                qj[j, :, 2 * combo + 1] = out[1][j]
+            ok, exc, is_far, s4, sb = out[2:]
+            valid[:, slots] = ok[:, None]
+            excess[:, slots] = exc[:, None]
+            far[:, slots] = is_far[:, None]
+            flags = shoulder_flag | np.where(
+                s4 < SINGULAR_SIN_TOL, np.uint8(Singularity.ELBOW), np.uint8(0)
+            )
+            flags |= np.where(sb < SINGULAR_SIN_TOL, np.uint8(Singularity.WRIST), np.uint8(0))
+            sing[:, slots] = flags[:, None]
+        q = wrap_angle(qj.reshape(7, n * 8)).T.reshape(n, 8, 7)
+        reason = np.where(
+            valid, IKFailure.OK, np.where(far, IKFailure.WRIST_TOO_FAR, IKFailure.WRIST_TOO_CLOSE)
+        ).astype(np.uint8)
+        if not valid.all():
+            q[~valid] = np.nan
+            sing[~valid] = 0
+        return q, valid, reason, sing, excess
+
+
+def _closed_form_single_impl(ik: PieperIK, T: np.ndarray, q2: float, ref: np.ndarray):
+    """The same as ``PieperIK._closed_form`` for one pose, on Python floats (tens of us)."""
+    (r00, _, r02, px), (r10, _, r12, py), (r20, _, r22, pz), _ = T.tolist()
+    d7 = ik.d7
+    px, py, pz = px - d7 * r02, py - d7 * r12, pz - d7 * r22
+    r = math.hypot(px, py)
+    th1f = ref[0] + ik.offsets[0] if r < _SHOULDER_LOCK_M else math.atan2(py, px)
+    shoulder_flag = Singularity.SHOULDER if r < SHOULDER_TOL_M else 0
+    rows, valid, reason, sing, excess = [], [], [], [], []
+    nan7 = [math.nan] * 7
+    for shoulder, elbow in ((0, 0), (0, 1), (1, 0), (1, 1)):
+        q_a, q_b, ok, exc, is_far, s4, sb = _branch_pair(
+            _MATH,
+            ik,
+            q2,
+            th1f + shoulder * math.pi,
+            shoulder,
+            elbow,
+            float(ref[4]),
+            px,
+            py,
+            pz,
+            r00,
+            r02,
+            r10,
+            r12,
+            r20,
+            r22,
+        )
+        flags = shoulder_flag | (Singularity.ELBOW if s4 < SINGULAR_SIN_TOL else 0)
+        flags |= Singularity.WRIST if sb < SINGULAR_SIN_TOL else 0
+        rows += [q_a, q_b] if ok else [nan7, nan7]
+        valid += [ok, ok]
+        reason += [
+            IKFailure.OK
+            if ok
+            else (IKFailure.WRIST_TOO_FAR if is_far else IKFailure.WRIST_TOO_CLOSE)
+        ] * 2
+        sing += [int(flags) if ok else 0] * 2
+        excess += [exc, exc]
+    q = wrap_angle(np.array(rows))
+    return (
+        q[None],
+        np.array([valid]),
+        np.array([reason], dtype=np.uint8),
+        np.array([sing], dtype=np.uint8),
+        np.array([excess]),
+    )
+
+
+class _MathNS:
+    """The few functions the kernel needs, on Python floats (the single-pose fast path)."""
+
+    atan2 = staticmethod(math.atan2)
+    hypot = staticmethod(math.hypot)
+    sqrt = staticmethod(math.sqrt)
+    cos = staticmethod(math.cos)
+    sin = staticmethod(math.sin)
+    maximum = staticmethod(max)
+
+    @staticmethod
+    def clip(x: float, lo: float, hi: float) -> float:
+        return lo if x < lo else hi if x > hi else x
+
+    @staticmethod
+    def where(cond: bool, a: float, b: float) -> float:
+        return a if cond else b
+
+
+class _NumpyNS:
+    """The same functions on numpy arrays (the batch path)."""
+
+    atan2 = staticmethod(np.arctan2)
+    hypot = staticmethod(np.hypot)
+    sqrt = staticmethod(np.sqrt)
+    cos = staticmethod(np.cos)
+    sin = staticmethod(np.sin)
+    maximum = staticmethod(np.maximum)
+    clip = staticmethod(np.clip)
+    where = staticmethod(np.where)
+
+
+_MATH, _NP = _MathNS(), _NumpyNS()
+
+
+def _branch_pair(
+    xp, ik: PieperIK, q2, th1, shoulder, elbow, q5_ref, px, py, pz, r00, r02, r10, r12, r20, r22
+):
+    """One (shoulder, elbow) combination and both wrist solutions, elementwise.
+
+    Runs unchanged on numpy arrays (``xp = _NP``, vectorised over poses) and on Python floats
+    (``xp = _MATH``, one pose), so the batch and the single-pose paths are the same code.
+    ``th1`` is theta1 of this shoulder branch; ``p*`` the wrist centre [m]; ``r*`` entries of
+    R_world_tool. Returns (q noflip (7 items), q flip (7 items), reachable, reach excess [m],
+    beyond-the-stretched-arm, sin(elbow), sin(theta6)).
+    """
+    off, L2, L3, L4 = ik.offsets, ik.L2, ik.L3, ik.L4
+    c1, s1 = xp.cos(th1), xp.sin(th1)
+    X = px * c1 + py * s1  # in-plane coordinates of A (x1 axis; y1 = -world z)
+    Y = ik.d1 - pz
+    th2 = q2 + off[1]
+    dx = X - L2 * math.cos(th2)
+    dy = Y - L2 * math.sin(th2)
+    D = xp.hypot(dx, dy)
+    far = D - (L3 + L4)
+    close = abs(L3 - L4) - D
+    excess = xp.maximum(xp.maximum(far, close), 0.0)
+    ok = excess <= REACH_TOL_M
+    # sin(theta4) by Heron's formula: accurate for the stretched and folded arm
+    heron = (
+        (D + L3 + L4)
+        * xp.maximum(L3 + L4 - D, 0.0)
+        * xp.maximum(D - L3 + L4, 0.0)
+        * xp.maximum(D + L3 - L4, 0.0)
+    )
+    s4 = xp.sqrt(heron) / (2.0 * L3 * L4)
+    c4 = xp.clip((D * D - L3 * L3 - L4 * L4) / (2.0 * L3 * L4), -1.0, 1.0)
+    th4 = xp.atan2(s4, c4) * ((1.0 if shoulder == 0 else -1.0) * (1.0 if elbow == 0 else -1.0))
+    s4s, c4s = xp.sin(th4), xp.cos(th4)
+    phi3 = xp.atan2(dy, dx) - xp.atan2(L4 * s4s, L3 + L4 * c4s)  # absolute angle of link 3
+    th3 = phi3 - th2
+    phi = phi3 + th4  # theta2 + theta3 + theta4
+    # W = R_4_tool = Rz(-phi) Rx(pi/2) Rz(-theta1) R_world_tool = Rz(t5) Ry(t6) Rz(t7)
+    m00, m02 = c1 * r00 + s1 * r10, c1 * r02 + s1 * r12
+    m10, m12 = c1 * r10 - s1 * r00, c1 * r12 - s1 * r02
+    cp, sp = xp.cos(phi), xp.sin(phi)
+    w02, w12, w22 = cp * m02 - sp * r22, -sp * m02 - cp * r22, m12
+    w00, w10, w20 = cp * m00 - sp * r20, -sp * m00 - cp * r20, m10
+    sb = xp.hypot(w02, w12)
+    b = xp.atan2(sb, w22)
+    a = xp.where(sb < _WRIST_LOCK_SIN, q5_ref + off[4], xp.atan2(w12, w02))
+    # theta7 from the residual rotation Ry(-b) Rz(-a) W: exact pose even when sin(b) is tiny
+    ca, sa = xp.cos(a), xp.sin(a)
+    c = xp.atan2(ca * w10 - sa * w00, xp.cos(b) * (ca * w00 + sa * w10) - sb * w20)
+    q_a = (th1 - off[0], q2, th3 - off[2], th4 - off[3], a - off[4], b - off[5], c - off[6])
+    q_b = (q_a[0], q2, q_a[2], q_a[3], a + (math.pi - off[4]), -b - off[5], c + (math.pi - off[6]))
+    return q_a, q_b, ok, excess, far > 0, s4, sb
