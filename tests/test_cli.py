@@ -67,3 +67,38 @@ def test_console_entry_point_runs():
         timeout=120,
     )
     assert out.returncode == 0, out.stderr
+
+
+def test_ik_command_prints_all_branches(capsys):
+    assert main(["ik", "--q", "0.1", "0", "0.2", "0.3", "0.4", "0.5", "0.6"]) == 0
+    out = capsys.readouterr().out
+    assert (
+        "front/up/noflip      0.10000   0.00000   0.20000   0.30000   0.40000   0.50000   0.60000"
+        in out
+    )
+    assert out.count("e-1") >= 16  # residuals of 8 branches
+
+
+def test_ik_command_unreachable_is_one_line(capsys):
+    assert main(["ik", "--xyz", "40", "0", "4"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "beyond the stretched arm" in err
+
+
+def test_bench_ik_runs_small(capsys):
+    args = [
+        "bench",
+        "ik",
+        "--repeats",
+        "1",
+        "--dt",
+        "0.1",
+        "--clik-poses",
+        "10",
+        "--rtb-poses",
+        "3",
+    ]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "longarm ik, 8 branches" in out and "Pinocchio CLIK" in out and "ratio" in out
+    assert "121 poses of the paper's path" in out

@@ -55,7 +55,9 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     from longarm.validation import (
         fk_three_way,
         format_fk_report,
+        format_ik_report,
         format_jacobian_report,
+        ik_round_trip,
         jacobian_check,
     )
 
@@ -69,8 +71,9 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     ok = fk.worst_m <= args.tol_m and fk.worst_rad <= args.tol_rad
     ok &= jac.jacobian_fd <= args.tol_fd and jac.jacobian_dot_fd <= args.tol_fd
     ok &= jac.jacobian_vs_pinocchio <= 1e-10 and jac.jacobian_dot_vs_pinocchio <= 1e-10
-    extra = _validate_extensions(arm, args)
-    ok &= extra
+    ik = ik_round_trip(arm, n=args.ik_samples, seed=args.seed + 2, progress=progress)
+    print(format_ik_report(ik))
+    ok &= ik.worst_m <= args.tol_m and ik.worst_rad <= args.tol_rad and ik.generator_missed == 0
     print(
         "PASS" if ok else "FAIL",
         f"(tolerances: {args.tol_m:g} m, {args.tol_rad:g} rad, FD {args.tol_fd:g})",
@@ -78,13 +81,52 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     return 0 if ok else 1
 
 
-def _validate_extensions(arm, args: argparse.Namespace) -> bool:
-    """Later parts of ``longarm validate`` (the IK round trip), when available."""
-    try:
-        from longarm.validation_ik import run_ik_validation
-    except ImportError:
-        return True
-    return run_ik_validation(arm, n=args.samples, seed=args.seed, progress=not args.quiet)
+def _cmd_ik(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from longarm.model import LongArm
+
+    arm = LongArm.load(args.robot)
+    if args.q is not None:
+        T = arm.fk(np.array(args.q, dtype=float))
+        print("pose from FK of q = " + " ".join(f"{x:g}" for x in args.q))
+    else:
+        from longarm.rotations import quat_wxyz_to_matrix
+
+        T = np.eye(4)
+        T[:3, :3] = quat_wxyz_to_matrix(np.array(args.quat_wxyz, dtype=float))
+        T[:3, 3] = args.xyz
+    result = arm.ik(T, args.q2, enforce_limits=args.limits)
+    print(
+        f"T_world_tool: p = {np.round(T[:3, 3], 6).tolist()} m, tool z = {np.round(T[:3, 2], 6).tolist()}"
+    )
+    print(
+        f"{'branch':<18} "
+        + " ".join(f"{'q' + str(j + 1):>9}" for j in range(7))
+        + "   residual [m, rad]  flags"
+    )
+    for k, label in enumerate(result.labels):
+        if not result.valid[k]:
+            print(f"{label:<18} (none: {result.reason[k] and _reason_name(result.reason[k])})")
+            continue
+        q = " ".join(f"{x:>9.5f}" for x in result.q[k])
+        flags = _flag_names(int(result.singularity[k])) + (
+            "" if result.within_limits[k] else " outside-limits"
+        )
+        print(f"{label:<18} {q}   {result.residual_m[k]:.1e} {result.residual_rad[k]:.1e}  {flags}")
+    return 0
+
+
+def _reason_name(code: int) -> str:
+    from longarm.ik import IKFailure
+
+    return IKFailure(int(code)).name.lower().replace("_", " ")
+
+
+def _flag_names(bits: int) -> str:
+    from longarm.ik import Singularity
+
+    return " ".join(f.name.lower() + "-singular" for f in Singularity if f and bits & f)
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -129,6 +171,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--samples", type=_positive_int, default=500, help="random configurations (default 500)"
     )
+    p.add_argument(
+        "--ik-samples",
+        type=_positive_int,
+        default=20000,
+        help="random poses for the IK round trip (default 20000)",
+    )
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument(
         "--tol-m", type=float, default=1e-12, help="position tolerance [m] (default 1e-12)"
@@ -141,6 +189,27 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=_cmd_validate)
+
+    p = sub.add_parser("ik", help="all eight analytic IK branches for one tool pose")
+    _add_robot_arg(p)
+    where = p.add_mutually_exclusive_group(required=True)
+    where.add_argument(
+        "--xyz", type=float, nargs=3, metavar=("X", "Y", "Z"), help="TCP position [m]"
+    )
+    where.add_argument(
+        "--q", type=float, nargs=7, metavar="Q", help="take the pose from FK of this q [rad]"
+    )
+    p.add_argument(
+        "--quat-wxyz",
+        type=float,
+        nargs=4,
+        default=(1.0, 0.0, 0.0, 0.0),
+        metavar=("W", "X", "Y", "Z"),
+        help="tool orientation in the world, scalar first (default identity)",
+    )
+    p.add_argument("--q2", type=float, default=0.0, help="locked joint-2 angle [rad] (default 0)")
+    p.add_argument("--limits", action="store_true", help="drop solutions outside the joint limits")
+    p.set_defaults(func=_cmd_ik)
 
     p = sub.add_parser(
         "bench",

@@ -62,6 +62,8 @@ SHOULDER_TOL_M = 1e-6
 _WRIST_LOCK_SIN = 1e-13
 _SHOULDER_LOCK_M = 1e-13
 _TWO_PI = 2.0 * np.pi
+#: Poses per chunk of the batch kernel (keeps its temporaries in cache).
+_CHUNK = 4096
 #: q2 matches one of the robot's joint-2 angles to this [rad].
 _Q2_TOL = 1e-9
 
@@ -297,49 +299,24 @@ class PieperIK:
         return _closed_form_single_impl(self, T, q2, ref)
 
     def _closed_form(self, T: np.ndarray, q2: float, ref: np.ndarray):
-        """All 8 slots for a batch (n, 4, 4): q (n, 8, 7) and per-slot flags."""
+        """All 8 slots for a batch (n, 4, 4): q (n, 8, 7) and per-slot flags.
+
+        Works through the batch in chunks of :data:`_CHUNK` poses, so that the temporaries of
+        the elementwise kernel stay in cache.
+        """
         n = T.shape[0]
-        pA = T[:, :3, 3] - self.d7 * T[:, :3, 2]
-        R = T[:, :3, :3]
-        cols = (
-            pA[:, 0],
-            pA[:, 1],
-            pA[:, 2],
-            R[:, 0, 0],
-            R[:, 0, 2],
-            R[:, 1, 0],
-            R[:, 1, 2],
-            R[:, 2, 0],
-            R[:, 2, 2],
-        )
-        r = np.hypot(pA[:, 0], pA[:, 1])
-        th1f = np.where(
-            r < _SHOULDER_LOCK_M, ref[:, 0] + self.offsets[0], np.arctan2(pA[:, 1], pA[:, 0])
-        )
-        qj = np.empty((7, n, 8))
-        valid = np.empty((n, 8), dtype=bool)
-        far = np.empty((n, 8), dtype=bool)
-        excess = np.empty((n, 8))
-        sing = np.zeros((n, 8), dtype=np.uint8)
-        shoulder_flag = np.where(r < SHOULDER_TOL_M, np.uint8(Singularity.SHOULDER), np.uint8(0))
-        for combo, (shoulder, elbow) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
-            out = _branch_pair(
-                _NP, self, q2, th1f + shoulder * np.pi, shoulder, elbow, ref[:, 4], *cols
+        qj = np.empty((7, 8, n))  # joint-major, slot, pose: every write is contiguous
+        valid = np.empty((8, n), dtype=bool)
+        far = np.empty((8, n), dtype=bool)
+        excess = np.empty((8, n))
+        sing = np.empty((8, n), dtype=np.uint8)
+        for i in range(0, n, _CHUNK):
+            c = slice(i, min(i + _CHUNK, n))
+            self._fill(
+                T[c], q2, ref[c], qj[:, :, c], valid[:, c], far[:, c], excess[:, c], sing[:, c]
             )
-            slots = slice(2 * combo, 2 * combo + 2)
-            for j in range(7):
-                qj[j, :, 2 * combo] = out[0][j]
-                qj[j, :, 2 * combo + 1] = out[1][j]
-            ok, exc, is_far, s4, sb = out[2:]
-            valid[:, slots] = ok[:, None]
-            excess[:, slots] = exc[:, None]
-            far[:, slots] = is_far[:, None]
-            flags = shoulder_flag | np.where(
-                s4 < SINGULAR_SIN_TOL, np.uint8(Singularity.ELBOW), np.uint8(0)
-            )
-            flags |= np.where(sb < SINGULAR_SIN_TOL, np.uint8(Singularity.WRIST), np.uint8(0))
-            sing[:, slots] = flags[:, None]
-        q = wrap_angle(qj.reshape(7, n * 8)).T.reshape(n, 8, 7)
+        _wrap_inplace(qj)
+        q, valid, far, excess, sing = qj.transpose(2, 1, 0), valid.T, far.T, excess.T, sing.T
         reason = np.where(
             valid, IKFailure.OK, np.where(far, IKFailure.WRIST_TOO_FAR, IKFailure.WRIST_TOO_CLOSE)
         ).astype(np.uint8)
@@ -348,47 +325,90 @@ class PieperIK:
             sing[~valid] = 0
         return q, valid, reason, sing, excess
 
+    def _fill(self, T, q2, ref, qj, valid, far, excess, sing) -> None:
+        """The kernel on one chunk, written into the (…, 8, chunk) output slices."""
+        pA = T[:, :3, 3] - self.d7 * T[:, :3, 2]
+        R = T[:, :3, :3]
+        rot = (R[:, 0, 0], R[:, 0, 2], R[:, 1, 0], R[:, 1, 2], R[:, 2, 0], R[:, 2, 2])
+        r = np.hypot(pA[:, 0], pA[:, 1])
+        locked = r < _SHOULDER_LOCK_M
+        th1f = np.where(locked, ref[:, 0] + self.offsets[0], np.arctan2(pA[:, 1], pA[:, 0]))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            c1f = np.where(locked, np.cos(th1f), pA[:, 0] / r)
+            s1f = np.where(locked, np.sin(th1f), pA[:, 1] / r)
+        shoulder_flag = np.where(r < SHOULDER_TOL_M, np.uint8(Singularity.SHOULDER), np.uint8(0))
+        for shoulder in (0, 1):
+            sgn = 1.0 - 2.0 * shoulder
+            sh = _shoulder(
+                _NP,
+                self,
+                q2,
+                th1f + shoulder * np.pi,
+                sgn * c1f,
+                sgn * s1f,
+                pA[:, 0],
+                pA[:, 1],
+                pA[:, 2],
+            )
+            ok, exc, is_far, s4 = sh[-4:]
+            elbow_flag = shoulder_flag | np.where(
+                s4 < SINGULAR_SIN_TOL, np.uint8(Singularity.ELBOW), np.uint8(0)
+            )
+            for elbow in (0, 1):
+                q_a, q_b, sb = _elbow_wrist(_NP, self, q2, shoulder, elbow, ref[:, 4], sh, rot)
+                k = 4 * shoulder + 2 * elbow
+                for j in range(7):
+                    qj[j, k] = q_a[j]
+                    qj[j, k + 1] = q_b[j]
+                valid[k : k + 2] = ok
+                excess[k : k + 2] = exc
+                far[k : k + 2] = is_far
+                sing[k : k + 2] = elbow_flag | np.where(
+                    sb < SINGULAR_SIN_TOL, np.uint8(Singularity.WRIST), np.uint8(0)
+                )
+
+
+def _wrap_inplace(x: np.ndarray) -> None:
+    """``x = wrap_angle(x)`` without temporaries (the same arithmetic)."""
+    t = x - np.pi
+    t /= _TWO_PI
+    np.ceil(t, out=t)
+    t *= _TWO_PI
+    x -= t
+
 
 def _closed_form_single_impl(ik: PieperIK, T: np.ndarray, q2: float, ref: np.ndarray):
     """The same as ``PieperIK._closed_form`` for one pose, on Python floats (tens of us)."""
     (r00, _, r02, px), (r10, _, r12, py), (r20, _, r22, pz), _ = T.tolist()
+    rot = (r00, r02, r10, r12, r20, r22)
     d7 = ik.d7
     px, py, pz = px - d7 * r02, py - d7 * r12, pz - d7 * r22
     r = math.hypot(px, py)
-    th1f = ref[0] + ik.offsets[0] if r < _SHOULDER_LOCK_M else math.atan2(py, px)
+    if r < _SHOULDER_LOCK_M:
+        th1f = float(ref[0]) + ik.offsets[0]
+        c1f, s1f = math.cos(th1f), math.sin(th1f)
+    else:
+        th1f, c1f, s1f = math.atan2(py, px), px / r, py / r
     shoulder_flag = Singularity.SHOULDER if r < SHOULDER_TOL_M else 0
     rows, valid, reason, sing, excess = [], [], [], [], []
     nan7 = [math.nan] * 7
-    for shoulder, elbow in ((0, 0), (0, 1), (1, 0), (1, 1)):
-        q_a, q_b, ok, exc, is_far, s4, sb = _branch_pair(
-            _MATH,
-            ik,
-            q2,
-            th1f + shoulder * math.pi,
-            shoulder,
-            elbow,
-            float(ref[4]),
-            px,
-            py,
-            pz,
-            r00,
-            r02,
-            r10,
-            r12,
-            r20,
-            r22,
-        )
-        flags = shoulder_flag | (Singularity.ELBOW if s4 < SINGULAR_SIN_TOL else 0)
-        flags |= Singularity.WRIST if sb < SINGULAR_SIN_TOL else 0
-        rows += [q_a, q_b] if ok else [nan7, nan7]
-        valid += [ok, ok]
-        reason += [
-            IKFailure.OK
-            if ok
-            else (IKFailure.WRIST_TOO_FAR if is_far else IKFailure.WRIST_TOO_CLOSE)
-        ] * 2
-        sing += [int(flags) if ok else 0] * 2
-        excess += [exc, exc]
+    for shoulder in (0, 1):
+        sgn = 1.0 - 2.0 * shoulder
+        sh = _shoulder(_MATH, ik, q2, th1f + shoulder * math.pi, sgn * c1f, sgn * s1f, px, py, pz)
+        ok, exc, is_far, s4 = sh[-4:]
+        for elbow in (0, 1):
+            q_a, q_b, sb = _elbow_wrist(_MATH, ik, q2, shoulder, elbow, float(ref[4]), sh, rot)
+            flags = shoulder_flag | (Singularity.ELBOW if s4 < SINGULAR_SIN_TOL else 0)
+            flags |= Singularity.WRIST if sb < SINGULAR_SIN_TOL else 0
+            rows += [q_a, q_b] if ok else [nan7, nan7]
+            valid += [ok, ok]
+            reason += [
+                IKFailure.OK
+                if ok
+                else (IKFailure.WRIST_TOO_FAR if is_far else IKFailure.WRIST_TOO_CLOSE)
+            ] * 2
+            sing += [int(flags) if ok else 0] * 2
+            excess += [exc, exc]
     q = wrap_angle(np.array(rows))
     return (
         q[None],
@@ -434,22 +454,17 @@ class _NumpyNS:
 _MATH, _NP = _MathNS(), _NumpyNS()
 
 
-def _branch_pair(
-    xp, ik: PieperIK, q2, th1, shoulder, elbow, q5_ref, px, py, pz, r00, r02, r10, r12, r20, r22
-):
-    """One (shoulder, elbow) combination and both wrist solutions, elementwise.
+def _shoulder(xp, ik: PieperIK, q2, th1, c1, s1, px, py, pz):
+    """Shoulder-level quantities of one shoulder branch, elementwise (numpy or floats).
 
-    Runs unchanged on numpy arrays (``xp = _NP``, vectorised over poses) and on Python floats
-    (``xp = _MATH``, one pose), so the batch and the single-pose paths are the same code.
-    ``th1`` is theta1 of this shoulder branch; ``p*`` the wrist centre [m]; ``r*`` entries of
-    R_world_tool. Returns (q noflip (7 items), q flip (7 items), reachable, reach excess [m],
-    beyond-the-stretched-arm, sin(elbow), sin(theta6)).
+    ``th1`` is theta1 of the branch, ``c1, s1`` its cosine and sine; ``p*`` the wrist centre
+    [m]. Returns (th1, c1, s1, dx, dy, psi, s4, c4, reachable, reach excess [m],
+    beyond-the-stretched-arm, sin(elbow)).
     """
-    off, L2, L3, L4 = ik.offsets, ik.L2, ik.L3, ik.L4
-    c1, s1 = xp.cos(th1), xp.sin(th1)
+    L2, L3, L4 = ik.L2, ik.L3, ik.L4
     X = px * c1 + py * s1  # in-plane coordinates of A (x1 axis; y1 = -world z)
     Y = ik.d1 - pz
-    th2 = q2 + off[1]
+    th2 = q2 + ik.offsets[1]
     dx = X - L2 * math.cos(th2)
     dy = Y - L2 * math.sin(th2)
     D = xp.hypot(dx, dy)
@@ -466,9 +481,25 @@ def _branch_pair(
     )
     s4 = xp.sqrt(heron) / (2.0 * L3 * L4)
     c4 = xp.clip((D * D - L3 * L3 - L4 * L4) / (2.0 * L3 * L4), -1.0, 1.0)
-    th4 = xp.atan2(s4, c4) * ((1.0 if shoulder == 0 else -1.0) * (1.0 if elbow == 0 else -1.0))
-    s4s, c4s = xp.sin(th4), xp.cos(th4)
-    phi3 = xp.atan2(dy, dx) - xp.atan2(L4 * s4s, L3 + L4 * c4s)  # absolute angle of link 3
+    psi = xp.atan2(dy, dx)
+    return th1, c1, s1, psi, s4, c4, ok, excess, far > 0, s4
+
+
+def _elbow_wrist(xp, ik: PieperIK, q2, shoulder, elbow, q5_ref, sh, rot):
+    """One elbow branch of a shoulder branch and both wrist solutions, elementwise.
+
+    Runs unchanged on numpy arrays (vectorised over poses) and on Python floats (one pose), so
+    the batch and the single-pose paths are the same code. ``sh`` is :func:`_shoulder`'s
+    output, ``rot`` the entries (r00, r02, r10, r12, r20, r22) of R_world_tool. Returns
+    (q noflip (7 items), q flip (7 items), sin(theta6)).
+    """
+    off, L3, L4 = ik.offsets, ik.L3, ik.L4
+    th1, c1, s1, psi, s4, c4 = sh[:6]
+    r00, r02, r10, r12, r20, r22 = rot
+    sign = (1.0 if shoulder == 0 else -1.0) * (1.0 if elbow == 0 else -1.0)  # up: theta4 * X > 0
+    th4 = sign * xp.atan2(s4, c4)
+    th2 = q2 + off[1]
+    phi3 = psi - xp.atan2(sign * L4 * s4, L3 + L4 * c4)  # absolute angle of link 3
     th3 = phi3 - th2
     phi = phi3 + th4  # theta2 + theta3 + theta4
     # W = R_4_tool = Rz(-phi) Rx(pi/2) Rz(-theta1) R_world_tool = Rz(t5) Ry(t6) Rz(t7)
@@ -482,7 +513,7 @@ def _branch_pair(
     a = xp.where(sb < _WRIST_LOCK_SIN, q5_ref + off[4], xp.atan2(w12, w02))
     # theta7 from the residual rotation Ry(-b) Rz(-a) W: exact pose even when sin(b) is tiny
     ca, sa = xp.cos(a), xp.sin(a)
-    c = xp.atan2(ca * w10 - sa * w00, xp.cos(b) * (ca * w00 + sa * w10) - sb * w20)
+    c = xp.atan2(ca * w10 - sa * w00, w22 * (ca * w00 + sa * w10) - sb * w20)
     q_a = (th1 - off[0], q2, th3 - off[2], th4 - off[3], a - off[4], b - off[5], c - off[6])
     q_b = (q_a[0], q2, q_a[2], q_a[3], a + (math.pi - off[4]), -b - off[5], c + (math.pi - off[6]))
-    return q_a, q_b, ok, excess, far > 0, s4, sb
+    return q_a, q_b, sb

@@ -32,6 +32,8 @@ TOOL_FRAME = "tool"
 WRIST_FRAME = "wrist_centre"
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+#: Configurations per chunk of the structure-of-arrays FK (keeps its vectors in cache).
+_SOA_CHUNK = 8192
 #: Batches up to this size are evaluated by Pinocchio one by one (faster than numpy for few).
 _PINOCCHIO_BATCH_MAX = 16
 
@@ -62,6 +64,27 @@ def pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[np.ndarray, np.ndarray
     """
     dp = np.linalg.norm(T_a[..., :3, 3] - T_b[..., :3, 3], axis=-1)
     return dp, rotation_angle_between(T_a[..., :3, :3], T_b[..., :3, :3])
+
+
+def _compose_const(R: list[list], p: list, P: np.ndarray) -> tuple[list[list], list]:
+    """``[R p] @ P`` for a constant transform P, entries of R and p arrays or floats; terms with
+    a zero coefficient are skipped and unit ones added without a product."""
+
+    def lin(row: list, coeffs) -> object:
+        acc = None
+        for x, a in zip(row, coeffs, strict=True):
+            if a == 0.0:
+                continue
+            term = x if a == 1.0 else (-x if a == -1.0 else a * x)
+            acc = term if acc is None else acc + term
+        return 0.0 if acc is None else acc
+
+    Pr = P[:3, :3].tolist()
+    cols = [[Pr[0][k], Pr[1][k], Pr[2][k]] for k in range(3)]
+    t = P[:3, 3].tolist()
+    R_new = [[lin(row, cols[k]) for k in range(3)] for row in R]
+    p_new = [p[r] + lin(R[r], t) for r in range(3)]
+    return R_new, p_new
 
 
 class LongArm:
@@ -187,6 +210,33 @@ class LongArm:
             T = Ti
         return out
 
+    def _tool_soa(self, qb: np.ndarray) -> np.ndarray:
+        """``T_world_tool`` (N, 4, 4) with the chain held as 12 arrays of length N (structure of
+        arrays), skipping the zero and unit entries of the constant placements: far fewer
+        operations than 4x4 products, and all of them on contiguous vectors."""
+        n = qb.shape[0]
+        out = np.empty((n, 4, 4))
+        out[:, 3] = (0.0, 0.0, 0.0, 1.0)
+        placements = [*self._joint_placements, self._frame_in_joint[self.tool_frame_id][1]]
+        for i0 in range(0, n, _SOA_CHUNK):
+            qc = qb[i0 : i0 + _SOA_CHUNK].T
+            c, s = np.cos(qc), np.sin(qc)
+            R: list[list] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+            p: list = [0.0, 0.0, 0.0]
+            for i, P in enumerate(placements):
+                R, p = _compose_const(R, p, P)
+                if i < self.n_joints:  # then Rz(q_i): mixes columns 0 and 1
+                    ci, si = c[i], s[i]
+                    for row in R:
+                        x, y = row[0], row[1]
+                        row[0], row[1] = ci * x + si * y, ci * y - si * x
+            block = out[i0 : i0 + _SOA_CHUNK]
+            for r in range(3):
+                for k in range(3):
+                    block[:, r, k] = R[r][k]
+                block[:, r, 3] = p[r]
+        return out
+
     def _frame(self, chain: np.ndarray, frame_id: int) -> np.ndarray:
         parent, placement = self._frame_in_joint[frame_id]
         n = chain.shape[0]
@@ -212,7 +262,7 @@ class LongArm:
                 pin.framesForwardKinematics(self.model, self.data, qk)
                 out[k] = self.data.oMf[self.tool_frame_id].homogeneous
             return out
-        return self._frame(self._chain(qb, last_only=True), self.tool_frame_id)
+        return self._tool_soa(qb)
 
     def wrist_centre(self, q: np.ndarray) -> np.ndarray:
         """Position of point A (wrist centre) in the world, ``p_world_wrist`` (3,) or (N, 3) [m]."""
