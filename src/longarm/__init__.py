@@ -3,6 +3,8 @@
 
 Conventions (see README): lengths [m], angles [rad], time [s]; ``T_a_b`` is the pose of frame b
 in frame a; quaternions are scalar-first ``quat_wxyz`` everywhere in the public API.
+
+The data flow: robot data -> URDF -> model (FK, Jacobians) -> IK -> path -> joint trajectory.
 """
 
 from longarm.errors import (
@@ -15,39 +17,58 @@ from longarm.errors import (
     UnreachableError,
     WaypointError,
 )
-
-# --- model (issue 2) ---
+from longarm.ik import BRANCH_LABELS, IKFailure, IKResult, Singularity
+from longarm.ik_path import IKPathResult
 from longarm.model import TOOL_FRAME, WRIST_FRAME, LongArm, pose_error
+from longarm.path import BSplinePath, PathSamples
 from longarm.robot_data import DHRow, JointSpec, LinkBody, RobotData, load_robot_data
+from longarm.trajectory import JointTrajectory, LimitViolation, SingularApproach, TrajectoryReport
 from longarm.urdf import urdf_text, write_urdf
-# --- end model ---
-
-# --- path (issue 4) ---
-# --- end path ---
+from longarm.waypoints import (
+    Waypoint,
+    WaypointsFile,
+    load_waypoints,
+    paper_waypoints,
+    save_waypoints,
+)
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "InputError",
-    "JointLimitError",
-    "LongArmError",
-    "PathContinuityError",
-    "RobotDataError",
-    "SingularityError",
-    "UnreachableError",
-    "WaypointError",
-    "__version__",
-    # --- model names ---
-    "DHRow",
-    "JointSpec",
-    "LinkBody",
-    "LongArm",
-    "RobotData",
+    "BRANCH_LABELS",
     "TOOL_FRAME",
     "WRIST_FRAME",
+    "BSplinePath",
+    "DHRow",
+    "IKFailure",
+    "IKPathResult",
+    "IKResult",
+    "InputError",
+    "JointLimitError",
+    "JointSpec",
+    "JointTrajectory",
+    "LimitViolation",
+    "LinkBody",
+    "LongArm",
+    "LongArmError",
+    "PathContinuityError",
+    "PathSamples",
+    "RobotData",
+    "RobotDataError",
+    "SingularApproach",
+    "Singularity",
+    "SingularityError",
+    "TrajectoryReport",
+    "UnreachableError",
+    "Waypoint",
+    "WaypointError",
+    "WaypointsFile",
+    "__version__",
     "load_robot_data",
+    "load_waypoints",
+    "paper_waypoints",
     "pose_error",
+    "save_waypoints",
     "urdf_text",
     "write_urdf",
-    # --- path names ---
 ]

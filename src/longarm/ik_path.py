@@ -68,6 +68,50 @@ def _moves(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.where(np.isnan(m), np.inf, m)
 
 
+def _nearest_next(qs: np.ndarray, chunk: int = 2048) -> tuple[np.ndarray, np.ndarray]:
+    """For every slot i at sample k, the slot j at k + 1 nearest to it and the move.
+
+    Returns ``best[i, k]`` (8, n-1) and ``move[i, k]`` [rad] (largest single-joint move, 2 pi
+    wrapped; inf where no solution). Exact, and cheap: the four slots of the other shoulder all
+    have q1 exactly pi from this shoulder's (by construction of the IK), so they are at least
+    ``pi - m`` away when the nearest slot of the same shoulder is ``m`` away; they are only
+    examined where ``m >= pi / 2``. Joint-major and chunked: every operation is on contiguous
+    vectors.
+    """
+    qj = np.ascontiguousarray(qs.transpose(2, 1, 0))  # (7, 8, n)
+    n = qj.shape[2] - 1
+    two_pi = 2.0 * np.pi
+    base = np.arange(8) & 4  # first slot of each slot's shoulder (slot = 4 * shoulder + ...)
+    moves = np.empty((4, 8, n))  # to the 4 slots of the same shoulder
+    for c in range(4):
+        to = base + c
+        for c0 in range(0, n, chunk):
+            c1 = min(c0 + chunk, n)
+            o = moves[c, :, c0:c1]
+            d = np.empty((8, c1 - c0))
+            for j in range(qj.shape[0]):
+                np.subtract(qj[j, to, c0 + 1 : c1 + 1], qj[j, :, c0:c1], out=d)
+                np.abs(d, out=d)
+                np.minimum(d, two_pi - d, out=d)  # wrapped: the angles are in (-pi, pi]
+                if j == 0:
+                    o[...] = d
+                else:
+                    np.maximum(o, d, out=o)
+    np.nan_to_num(moves, copy=False, nan=np.inf)
+    pick = np.argmin(moves, axis=0)
+    best = base[:, None] + pick
+    move = np.take_along_axis(moves, pick[None], axis=0)[0]
+    # where the nearest of the shoulder is not clearly nearest (>= pi/2), examine all 8 exactly
+    slots, ks = np.nonzero(move >= np.pi / 2)
+    if slots.size:
+        a = qj[:, slots, ks].T  # (m, 7)
+        b = qj[:, :, ks + 1].transpose(2, 1, 0)  # (m, 8, 7)
+        all_moves = _moves(a[:, None, :], b)
+        best[slots, ks] = np.argmin(all_moves, axis=1)
+        move[slots, ks] = all_moves.min(axis=1)
+    return best, move
+
+
 def solve_path(
     ik: PieperIK,
     T_world_tool: np.ndarray,
@@ -140,47 +184,51 @@ def solve_path(
         size = size + np.where(res.within_limits[0], 0.0, 100.0)  # prefer solutions within limits
         slot = int(np.argmin(size))
 
-    # --- slot-to-slot moves between consecutive samples, vectorised: (n-1, 8 from, 8 to)
-    moves = _moves(qs[:-1, :, None, :], qs[1:, None, :, :])
-    best_next = np.argmin(moves, axis=2)
-    best_move = np.take_along_axis(moves, best_next[..., None], axis=2)[..., 0]
+    # --- for every slot, the nearest slot at the next sample, vectorised: (8 from, n-1)
+    best_next, best_move = _nearest_next(qs)
     resolve = (flags & _RESOLVE).any(axis=1)
 
+    # --- the sequential choice: integers only, except at the (rare) samples solved again
     chosen = np.empty(n, dtype=np.intp)
-    q_sel = np.empty((n, 7))
-    step = np.zeros(n)
     chosen[0] = slot
-    q_sel[0] = qs[0, slot]
-    if q_ref0 is not None:
-        step[0] = _moves(q_ref0, q_sel[0])
+    override: dict[int, tuple[np.ndarray, float]] = {}  # sample -> (q, step) where solved again
+    next_l = best_next.T.tolist()
+    i = slot
     slow_prev = False
-    best_next_l, best_move_l, resolve_l = best_next.tolist(), best_move.tolist(), resolve.tolist()
+    resolve_l = resolve.tolist()
     for k in range(1, n):
         if resolve_l[k] or slow_prev:
             # hold the free angle at its previous value: solve again with q_ref = previous
-            cand = ik.solve(
-                T[k], q2, q_ref=q_sel[k - 1], residual=False, enforce_limits=enforce_limits
-            ).q
-            m = _moves(q_sel[k - 1], cand)
+            q_prev = override[k - 1][0] if (k - 1) in override else qs[k - 1, i]
+            cand = ik.solve(T[k], q2, q_ref=q_prev, residual=False, enforce_limits=enforce_limits).q
+            m = _moves(q_prev, cand)
             i = int(np.argmin(m))
-            chosen[k], q_sel[k], step[k] = i, cand[i], m[i]
+            override[k] = (cand[i], float(m[i]))
             slow_prev = resolve_l[k]
         else:
-            i = best_next_l[k - 1][chosen[k - 1]]
-            chosen[k], q_sel[k], step[k] = i, qs[k, i], best_move_l[k - 1][chosen[k - 1]]
-        if step[k] > step_limit:
-            prev = q_sel[k - 1]
-            cand = qs[k][res.valid[k]]
-            nearest = cand[np.argmin(_moves(prev, cand))]
-            d = np.abs(wrap_angle(nearest - prev))
-            joint = int(np.argmax(d))
-            raise PathContinuityError(
-                f"sample {k}: no IK solution within max_step {step_limit:g} rad of sample {k - 1}; "
-                f"the nearest moves joint {joint + 1} by {d[joint]:.4g} rad",
-                sample=k,
-                joint=joint + 1,
-                step=float(d[joint]),
-            )
+            i = next_l[k - 1][i]
+        chosen[k] = i
+    q_sel = qs[np.arange(n), chosen]
+    step = np.zeros(n)
+    if n > 1:
+        step[1:] = best_move[chosen[:-1], np.arange(n - 1)]
+    for k, (qk, mk) in override.items():
+        q_sel[k], step[k] = qk, mk
+    if q_ref0 is not None:
+        step[0] = _moves(q_ref0, q_sel[0])
+    too_far = np.flatnonzero(step[1:] > step_limit)
+    if too_far.size:
+        k = int(too_far[0]) + 1
+        prev = q_sel[k - 1]
+        d = np.abs(wrap_angle(q_sel[k] - prev))
+        joint = int(np.argmax(d))
+        raise PathContinuityError(
+            f"sample {k}: no IK solution within max_step {step_limit:g} rad of sample {k - 1}; "
+            f"the nearest moves joint {joint + 1} by {d[joint]:.4g} rad",
+            sample=k,
+            joint=joint + 1,
+            step=float(d[joint]),
+        )
 
     # --- unwrap: accumulate the wrapped moves from the start
     start = q_sel[0] if q_ref0 is None else q_ref0 + wrap_angle(q_sel[0] - q_ref0)

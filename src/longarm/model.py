@@ -20,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from longarm._checks import as_batch
+from longarm._soa import SoAChain
 from longarm.errors import InputError, RobotDataError
 from longarm.robot_data import RobotData, load_robot_data
 from longarm.urdf import urdf_text
@@ -32,8 +33,6 @@ TOOL_FRAME = "tool"
 WRIST_FRAME = "wrist_centre"
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-#: Configurations per chunk of the structure-of-arrays FK (keeps its vectors in cache).
-_SOA_CHUNK = 8192
 #: Batches up to this size are evaluated by Pinocchio one by one (faster than numpy for few).
 _PINOCCHIO_BATCH_MAX = 16
 
@@ -64,27 +63,6 @@ def pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[np.ndarray, np.ndarray
     """
     dp = np.linalg.norm(T_a[..., :3, 3] - T_b[..., :3, 3], axis=-1)
     return dp, rotation_angle_between(T_a[..., :3, :3], T_b[..., :3, :3])
-
-
-def _compose_const(R: list[list], p: list, P: np.ndarray) -> tuple[list[list], list]:
-    """``[R p] @ P`` for a constant transform P, entries of R and p arrays or floats; terms with
-    a zero coefficient are skipped and unit ones added without a product."""
-
-    def lin(row: list, coeffs) -> object:
-        acc = None
-        for x, a in zip(row, coeffs, strict=True):
-            if a == 0.0:
-                continue
-            term = x if a == 1.0 else (-x if a == -1.0 else a * x)
-            acc = term if acc is None else acc + term
-        return 0.0 if acc is None else acc
-
-    Pr = P[:3, :3].tolist()
-    cols = [[Pr[0][k], Pr[1][k], Pr[2][k]] for k in range(3)]
-    t = P[:3, 3].tolist()
-    R_new = [[lin(row, cols[k]) for k in range(3)] for row in R]
-    p_new = [p[r] + lin(R[r], t) for r in range(3)]
-    return R_new, p_new
 
 
 class LongArm:
@@ -129,7 +107,7 @@ class LongArm:
         self._ik = None
         self.tool_frame_id = self.model.getFrameId(TOOL_FRAME)
         self.wrist_frame_id = self.model.getFrameId(WRIST_FRAME)
-        # The chain as plain arrays for the vectorised batch evaluation.
+        # The chain as plain arrays for the vectorised batch evaluation (longarm._soa).
         self._joint_placements = np.array(
             [self.model.jointPlacements[k].homogeneous for k in range(1, self.model.njoints)]
         )
@@ -137,6 +115,16 @@ class LongArm:
         for fid in (self.tool_frame_id, self.wrist_frame_id):
             frame = self.model.frames[fid]
             self._frame_in_joint[fid] = (frame.parentJoint, frame.placement.homogeneous.copy())
+        self._soa = SoAChain(
+            self._joint_placements,
+            {
+                name: (self._frame_in_joint[fid][0] - 1, self._frame_in_joint[fid][1])
+                for name, fid in (
+                    (TOOL_FRAME, self.tool_frame_id),
+                    (WRIST_FRAME, self.wrist_frame_id),
+                )
+            },
+        )
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -210,33 +198,6 @@ class LongArm:
             T = Ti
         return out
 
-    def _tool_soa(self, qb: np.ndarray) -> np.ndarray:
-        """``T_world_tool`` (N, 4, 4) with the chain held as 12 arrays of length N (structure of
-        arrays), skipping the zero and unit entries of the constant placements: far fewer
-        operations than 4x4 products, and all of them on contiguous vectors."""
-        n = qb.shape[0]
-        out = np.empty((n, 4, 4))
-        out[:, 3] = (0.0, 0.0, 0.0, 1.0)
-        placements = [*self._joint_placements, self._frame_in_joint[self.tool_frame_id][1]]
-        for i0 in range(0, n, _SOA_CHUNK):
-            qc = qb[i0 : i0 + _SOA_CHUNK].T
-            c, s = np.cos(qc), np.sin(qc)
-            R: list[list] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
-            p: list = [0.0, 0.0, 0.0]
-            for i, P in enumerate(placements):
-                R, p = _compose_const(R, p, P)
-                if i < self.n_joints:  # then Rz(q_i): mixes columns 0 and 1
-                    ci, si = c[i], s[i]
-                    for row in R:
-                        x, y = row[0], row[1]
-                        row[0], row[1] = ci * x + si * y, ci * y - si * x
-            block = out[i0 : i0 + _SOA_CHUNK]
-            for r in range(3):
-                for k in range(3):
-                    block[:, r, k] = R[r][k]
-                block[:, r, 3] = p[r]
-        return out
-
     def _frame(self, chain: np.ndarray, frame_id: int) -> np.ndarray:
         parent, placement = self._frame_in_joint[frame_id]
         n = chain.shape[0]
@@ -262,12 +223,12 @@ class LongArm:
                 pin.framesForwardKinematics(self.model, self.data, qk)
                 out[k] = self.data.oMf[self.tool_frame_id].homogeneous
             return out
-        return self._tool_soa(qb)
+        return self._soa.frame(qb, TOOL_FRAME)
 
     def wrist_centre(self, q: np.ndarray) -> np.ndarray:
         """Position of point A (wrist centre) in the world, ``p_world_wrist`` (3,) or (N, 3) [m]."""
         qb, single = self._q(q)
-        p = self._frame(self._chain(qb), self.wrist_frame_id)[:, :3, 3]
+        p = self._soa.frame_position(qb, WRIST_FRAME)
         return p[0] if single else p
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
@@ -286,13 +247,7 @@ class LongArm:
         if single:
             J = pin.computeFrameJacobian(self.model, self.data, qb[0], self.tool_frame_id, _LWA)
             return np.array(J)
-        chain = self._chain(qb)
-        z, p = chain[:, :, :3, 2], chain[:, :, :3, 3]
-        p_tool = self._frame(chain, self.tool_frame_id)[:, :3, 3]
-        J = np.empty((qb.shape[0], 6, self.n_joints))
-        J[:, :3] = np.cross(z, p_tool[:, None, :] - p).transpose(0, 2, 1)
-        J[:, 3:] = z.transpose(0, 2, 1)
-        return J
+        return self._soa.jacobian(qb, TOOL_FRAME)
 
     def jacobian_dot(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """Time derivative of :meth:`jacobian` along a joint velocity.
@@ -316,21 +271,7 @@ class LongArm:
                 value=dq,
                 field="dq",
             )
-        chain = self._chain(qb)
-        z, p = chain[:, :, :3, 2], chain[:, :, :3, 3]
-        p_tool = self._frame(chain, self.tool_frame_id)[:, :3, 3]
-        w_cols = dqb[:, :, None] * z  # angular velocity contributed by each joint
-        # angular velocity of the link *before* each joint: sum over the joints upstream
-        w_before = np.cumsum(w_cols, axis=1) - w_cols
-        c_cols = np.cross(w_cols, p)
-        c_before = np.cumsum(c_cols, axis=1) - c_cols
-        dz = np.cross(w_before, z)
-        dp = np.cross(w_before, p) - c_before  # velocity of each joint frame origin
-        arm = p_tool[:, None, :] - p
-        dp_tool = np.einsum("nij,nj->ni", np.cross(z, arm).transpose(0, 2, 1), dqb)
-        Jd = np.empty((qb.shape[0], 6, self.n_joints))
-        Jd[:, :3] = (np.cross(dz, arm) + np.cross(z, dp_tool[:, None, :] - dp)).transpose(0, 2, 1)
-        Jd[:, 3:] = dz.transpose(0, 2, 1)
+        Jd = self._soa.jacobian_dot(qb, dqb, TOOL_FRAME)
         return Jd[0] if single else Jd
 
     # ------------------------------------------------------------------ inverse kinematics
@@ -418,6 +359,22 @@ class LongArm:
             max_step=DEFAULT_MAX_STEP if max_step is None else max_step,
             enforce_limits=enforce_limits,
         )
+
+    def joint_trajectory(
+        self,
+        samples,
+        q2: float,
+        q_start: np.ndarray | str | None = None,
+        *,
+        max_step: float | None = None,
+    ):
+        """Joint trajectory (t, q, dq, ddq, dddq and a report) along a sampled tool path.
+
+        See :func:`longarm.trajectory.joint_trajectory`.
+        """
+        from longarm.trajectory import joint_trajectory
+
+        return joint_trajectory(self, samples, q2, q_start, max_step=max_step)
 
     def __repr__(self) -> str:
         src = self.urdf_path if self.urdf_path is not None else "<in memory>"

@@ -1,0 +1,222 @@
+"""longarm.bspline: the paper's matrix form against Cox-de Boor and de Boor, partition of unity,
+clamped ends, C^(p-1) at knots, local control, and the well-conditioned through-targets solve."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from longarm import InputError
+from longarm import bspline as bs
+
+#: Two evaluations of the same spline (matrix form, Cox-de Boor, de Boor): rounding only.
+CROSS_CHECK_TOL = 1e-12
+#: Interpolated values vs the data.
+INTERP_TOL = 1e-12
+#: A continuous derivative across a knot: left and right limits agree to rounding.
+CONTINUITY_TOL = 1e-9
+#: The through-targets collocation matrix stays this well conditioned (READING.md §7).
+COND_MAX = 100.0
+DEGREES = (1, 2, 3, 4, 5, 6, 7)
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(11)
+
+
+def _random_clamped_knots(rng: np.random.Generator, n_ctrl: int, p: int) -> np.ndarray:
+    interior = np.sort(rng.uniform(0.0, 10.0, n_ctrl - p - 1))
+    return bs.clamped_knots(interior, p, 0.0, 10.0)
+
+
+def test_eq6_is_the_uniform_quartic_basis_matrix():
+    np.testing.assert_array_equal(bs.uniform_basis_matrix(4), bs.PAPER_BASIS_MATRIX)
+
+
+@pytest.mark.parametrize("p", DEGREES)
+def test_uniform_basis_matrix_partition_of_unity_and_positivity(p):
+    M = bs.uniform_basis_matrix(p)
+    want = np.zeros(p + 1)
+    want[-1] = 1.0  # the basis sums to the polynomial 1 = 0 u^p + ... + 1
+    np.testing.assert_allclose(M.sum(axis=0), want, atol=CROSS_CHECK_TOL)
+    u = np.linspace(0.0, 1.0, 101)
+    values = M @ np.vstack([u**e for e in range(p, -1, -1)])
+    assert values.min() >= -CROSS_CHECK_TOL
+
+
+@pytest.mark.parametrize("p", DEGREES)
+def test_cox_de_boor_partition_of_unity_on_random_knots(rng, p):
+    knots = _random_clamped_knots(rng, 12, p)
+    t = np.concatenate([rng.uniform(0.0, 10.0, 500), knots[p:-p], [0.0, 10.0]])
+    B = bs.basis_functions(knots, p, t)
+    np.testing.assert_allclose(B.sum(axis=1), 1.0, atol=CROSS_CHECK_TOL)
+    assert B.min() >= -CROSS_CHECK_TOL
+    for nu in range(1, p + 2):  # derivatives of the constant 1 vanish
+        D = bs.basis_functions(knots, p, t, nu)
+        scale = max(1.0, np.abs(D).max())
+        np.testing.assert_allclose(D.sum(axis=1), 0.0, atol=CROSS_CHECK_TOL * scale)
+
+
+@pytest.mark.parametrize("p", (2, 3, 4, 5, 6))
+def test_matrix_form_equals_cox_de_boor_and_de_boor(rng, p):
+    ctrl = rng.normal(size=(9, 3))
+    duration = 7.0
+    pp = bs.PiecewisePolynomial.from_matrix_form(ctrl, p, duration)
+    knots = bs.uniform_knots(9, p, duration)
+    t = np.concatenate([np.linspace(0.0, duration, 1001), rng.uniform(0.0, duration, 100)])
+    values = pp.evaluate(t, p)
+    for nu in range(p + 1):
+        np.testing.assert_allclose(
+            values[nu], bs.evaluate(knots, ctrl, p, t, nu), atol=CROSS_CHECK_TOL * 10**nu
+        )
+    np.testing.assert_allclose(values[0], bs.de_boor(knots, ctrl, p, t), atol=CROSS_CHECK_TOL)
+    other = bs.PiecewisePolynomial.from_bspline(knots, ctrl, p)
+    np.testing.assert_allclose(other.coeffs, pp.coeffs, atol=CROSS_CHECK_TOL)
+
+
+def test_general_spline_cox_de_boor_equals_de_boor_and_power_form(rng):
+    for p in (3, 4, 5):
+        knots = _random_clamped_knots(rng, 15, p)
+        ctrl = rng.normal(size=(15, 2))
+        t = rng.uniform(0.0, 10.0, 300)
+        cdb = bs.evaluate(knots, ctrl, p, t)
+        np.testing.assert_allclose(bs.de_boor(knots, ctrl, p, t), cdb, atol=CROSS_CHECK_TOL)
+        pp = bs.PiecewisePolynomial.from_bspline(knots, ctrl, p)
+        np.testing.assert_allclose(pp.evaluate(t, 0)[0], cdb, atol=1e-10)
+
+
+def test_paper_eqs_9_to_13_literally_give_12001_samples():
+    ctrl = bs.repeat_end_points(np.array([[4.0, 0.0, 4.0], [4.0, 0.0, 6.5], [4.0, 0.0, 14.0]]), 4)
+    assert ctrl.shape == (9, 3)  # Eq. 8: n_p = 9
+    curve = bs.matrix_form_curve(ctrl, 4, 2400)
+    assert curve.shape == (12001, 3)
+    pp = bs.PiecewisePolynomial.from_matrix_form(ctrl, 4, 12.0)
+    t = np.arange(12001) * 1e-3
+    np.testing.assert_allclose(pp.evaluate(t, 0)[0], curve, atol=CROSS_CHECK_TOL)
+    np.testing.assert_allclose(curve[0], [4.0, 0.0, 4.0], atol=CROSS_CHECK_TOL)
+    np.testing.assert_allclose(curve[-1], [4.0, 0.0, 14.0], atol=CROSS_CHECK_TOL)
+
+
+def test_eq10_as_printed_with_m_transposed_misses_p1():
+    """READING.md §2: G_i = [P_i..P_{i+4}] M^T does not start at P1; G_i = [..] M does."""
+    P = bs.repeat_end_points(np.array([[4.0], [6.5], [14.0]]), 4)
+    T0 = np.array([0.0, 0.0, 0.0, 0.0, 1.0])  # u = 0
+    M = bs.PAPER_BASIS_MATRIX
+    assert abs((P[:5].T @ M @ T0)[0] - 4.0) < CROSS_CHECK_TOL
+    assert abs((P[:5].T @ M.T @ T0)[0] - 4.0) > 0.1
+
+
+@pytest.mark.parametrize("p", (2, 3, 4, 5))
+def test_repeated_ends_clamp_the_curve_at_rest(rng, p):
+    ctrl = bs.repeat_end_points(rng.normal(size=(4, 3)), p)
+    pp = bs.PiecewisePolynomial.from_matrix_form(ctrl, p, 5.0)
+    ends = pp.evaluate(np.array([0.0, 5.0]), p)
+    np.testing.assert_allclose(ends[0], ctrl[[0, -1]], atol=CROSS_CHECK_TOL)
+    for nu in range(1, p):
+        np.testing.assert_allclose(ends[nu], 0.0, atol=1e-10)
+    assert np.abs(ends[p]).max() > 1e-3  # the p-th derivative does not vanish
+
+
+def test_quartic_is_c3_but_not_c4_at_the_knots(rng):
+    ctrl = rng.normal(size=(10, 3))
+    pp = bs.PiecewisePolynomial.from_matrix_form(ctrl, 4, 6.0)
+    stack = pp.derivative_stack(4).reshape(pp.coeffs.shape[0], 5, 5, 3)  # (S, power, deriv, D)
+    h = pp.breaks[1] - pp.breaks[0]
+    powers = h ** np.arange(5)
+    left = np.einsum("spkd,p->skd", stack[:-1], powers)  # each span at its right end
+    right = stack[1:, 0]  # the next span at its left end
+    scale = np.abs(right).max(axis=(0, 2)) + 1.0
+    jump = np.abs(left - right).max(axis=(0, 2)) / scale
+    assert jump[:4].max() < CONTINUITY_TOL
+    assert jump[4] > 1e-3
+
+
+@pytest.mark.parametrize("p", (3, 4, 5))
+def test_local_control_one_control_point_moves_p_plus_1_spans(rng, p):
+    n = 12
+    knots = _random_clamped_knots(rng, n, p)
+    ctrl = rng.normal(size=(n, 3))
+    j = 6
+    moved = ctrl.copy()
+    moved[j] += [1.0, -2.0, 0.5]
+    t = np.linspace(0.0, 10.0, 4001)
+    diff = np.abs(bs.evaluate(knots, moved, p, t) - bs.evaluate(knots, ctrl, p, t)).max(axis=1)
+    support = (t >= knots[j]) & (t <= knots[j + p + 1])
+    assert diff[~support].max() == 0.0
+    assert diff[support].max() > 0.1
+
+
+def test_piecewise_evaluate_any_order_of_times(rng):
+    pp = bs.PiecewisePolynomial.from_matrix_form(rng.normal(size=(8, 2)), 4, 3.0)
+    t = rng.uniform(0.0, 3.0, 200)
+    shuffled = pp.evaluate(t, 2)
+    order = np.argsort(t)
+    np.testing.assert_array_equal(shuffled[:, order], pp.evaluate(t[order], 2))
+
+
+def test_cumulative_basis_is_the_tail_sum_of_the_basis(rng):
+    p = 4
+    knots = _random_clamped_knots(rng, 10, p)
+    cum, first = bs.cumulative_basis_polynomial(knots, p)
+    t = rng.uniform(0.0, 10.0, 200)
+    B = bs.basis_functions(knots, p, t)
+    tail = np.cumsum(B[:, ::-1], axis=1)[:, ::-1]
+    s = cum.span_index(t)
+    want = tail[np.arange(t.size)[:, None], first[s][:, None] + 1 + np.arange(p)]
+    np.testing.assert_allclose(cum.evaluate(t, 0)[0], want, atol=1e-10)
+
+
+@pytest.mark.parametrize("p", (2, 3, 4, 5, 6, 7))
+def test_interpolation_passes_through_at_rest_and_well_conditioned(rng, p):
+    r = min(p - 1, 3)
+    sites = np.concatenate([[0.0], np.sort(rng.uniform(0.0, 20.0, 38)), [20.0]])
+    values = rng.normal(size=(40, 3))
+    knots, ctrl = bs.interpolate_rest_to_rest(sites, values, p, r)
+    assert ctrl.shape == (40 + 2 * r, 3)
+    pp = bs.PiecewisePolynomial.from_bspline(knots, ctrl, p)
+    np.testing.assert_allclose(pp.evaluate(sites, 0)[0], values, atol=INTERP_TOL * 100)
+    ends = pp.evaluate(np.array([0.0, 20.0]), r)
+    for nu in range(1, r + 1):
+        np.testing.assert_allclose(ends[nu], 0.0, atol=1e-8)
+    uniform = np.linspace(0.0, 20.0, 200)
+    kn = bs.interpolation_knots(uniform, p, r)
+    A = bs.collocation_matrix(kn, p, uniform[1:-1])[:, r + 1 : 200 + r - 1]
+    assert np.linalg.cond(A) < COND_MAX
+
+
+def test_even_degree_knot_collocation_is_ill_conditioned_but_midpoints_are_not():
+    """READING.md §7 on the uniform quartic: knot values [1, 11, 11, 1]/24 give a condition number
+    growing with the number of segments (into the thousands); midpoint values
+    [1, 76, 230, 76, 1]/384 stay below 5."""
+    M = bs.uniform_basis_matrix(4)
+    at_knots = M[:, -1][:4]
+    at_mids = M @ 0.5 ** np.arange(4, -1, -1)
+    np.testing.assert_allclose(at_knots * 24, [1, 11, 11, 1])
+    np.testing.assert_allclose(at_mids * 384, [1, 76, 230, 76, 1])
+
+    def toeplitz(values: np.ndarray, n: int, centre: int) -> np.ndarray:
+        return sum(np.eye(n, k=k - centre) * v for k, v in enumerate(values))
+
+    conds = [np.linalg.cond(toeplitz(at_knots, n, 1)) for n in (100, 600)]
+    assert conds[1] > 1000 and conds[1] > 5 * conds[0]
+    assert np.linalg.cond(toeplitz(at_mids, 600, 2)) < 5.0  # 384 / (230 - 152 + 2)
+
+
+def test_validation_errors():
+    with pytest.raises(InputError, match="degree must be between 1 and 9, got 0"):
+        bs.uniform_basis_matrix(0)
+    with pytest.raises(InputError, match="degree must be an integer"):
+        bs.uniform_basis_matrix(4.0)
+    with pytest.raises(InputError, match="non-decreasing"):
+        bs.basis_functions(np.array([0, 0, 0, 2, 1, 3, 3, 3.0]), 2, [0.5])
+    with pytest.raises(InputError, match=r"domain \[0, 3\]"):
+        bs.basis_functions(bs.clamped_knots([1.0, 2.0], 2, 0.0, 3.0), 2, [3.5])
+    with pytest.raises(InputError, match="ctrl must have 5 rows"):
+        bs.de_boor(bs.clamped_knots([1.0, 2.0], 2, 0.0, 3.0), np.zeros((4, 2)), 2, [1.0])
+    with pytest.raises(InputError, match="strictly increasing"):
+        bs.interpolate_rest_to_rest([0.0, 1.0, 1.0], np.zeros((3, 1)), 4, 3)
+    with pytest.raises(InputError, match="use degree 2 to 7"):
+        bs.interpolation_knots(np.linspace(0, 1, 5), 8, 3)
+    with pytest.raises(InputError, match="at least 5 control points"):
+        bs.uniform_knots(4, 4, 1.0)
