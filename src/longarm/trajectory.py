@@ -1,0 +1,410 @@
+"""From a tool path to a joint trajectory: q through the IK, dq and ddq through the Jacobian.
+
+- ``q`` from :meth:`LongArm.ik_path` (one continuous branch, nearest-solution steps);
+- ``dq = J^-1 [v; omega]`` and ``ddq = J^-1 ([a; alpha] - Jdot dq)`` with ``J`` the 6x6 TCP
+  Jacobian of the six free joints (joint 2's column removed: it is locked);
+- ``dddq`` (jerk) by central differences of ``ddq`` in time (second order).
+
+Along with it, a :class:`TrajectoryReport`: the TCP error of FK(q) against the path, the peak
+joint rates against the robot's limits (which joint, when, by how much), the uniform time
+scaling that meets every limit, the smallest singular value of J and when, the nearest approach
+to each singularity and which joints spin up there, and any branch switch. Nothing is clipped or
+smoothed: where the path passes close to a singularity the rates are what they are, and the
+report says so.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from longarm.errors import InputError
+from longarm.model import pose_error
+
+if TYPE_CHECKING:
+    from longarm.model import LongArm
+    from longarm.path import PathSamples
+
+__all__ = [
+    "FREE_JOINTS",
+    "JointTrajectory",
+    "LimitViolation",
+    "SingularApproach",
+    "TrajectoryReport",
+    "joint_trajectory",
+    "poses_from_samples",
+    "time_scale_factor",
+]
+
+#: Indices of the six joints the IK solves (joint 2, index 1, is locked).
+FREE_JOINTS = (0, 2, 3, 4, 5, 6)
+#: Smallest singular value of the 6x6 Jacobian below which the report calls it near-singular.
+#: J mixes [m/rad] and [1] entries; for a 15 m arm its largest singular values are ~10 m/rad.
+SIGMA_MIN_WARN = 0.05
+#: A joint "spins up" near a singularity when its peak speed there exceeds this many times its
+#: median speed along the whole trajectory (and its limit, or 0.05 rad/s, whichever is smaller).
+SPIN_UP_FACTOR = 5.0
+
+
+@dataclass(frozen=True)
+class LimitViolation:
+    """A joint rate beyond its limit.
+
+    Attributes:
+        joint: 1-based joint number.
+        kind: ``"velocity"`` [rad/s], ``"acceleration"`` [rad/s^2] or ``"jerk"`` [rad/s^3].
+        peak: the largest absolute value; ``limit``: the robot's limit; ``ratio``: peak / limit.
+        t_peak: when the peak happens [s]; ``t_first``, ``t_last``: the first and last time
+            the limit is exceeded [s].
+    """
+
+    joint: int
+    kind: str
+    peak: float
+    limit: float
+    ratio: float
+    t_peak: float
+    t_first: float
+    t_last: float
+
+    def __str__(self) -> str:
+        unit = {"velocity": "rad/s", "acceleration": "rad/s^2", "jerk": "rad/s^3"}[self.kind]
+        return (
+            f"joint {self.joint} {self.kind}: peak {self.peak:.4g} {unit} at t = {self.t_peak:.3f} s, "
+            f"{self.ratio:.3g}x the limit {self.limit:g} {unit} (exceeded from {self.t_first:.3f} to {self.t_last:.3f} s)"
+        )
+
+
+@dataclass(frozen=True)
+class SingularApproach:
+    """The nearest approach to one kind of singularity.
+
+    Attributes:
+        kind: ``"wrist"`` (joint 5 and 7 axes aligned; distance = |sin theta6|, shown as the
+            angle to alignment [rad]), ``"elbow"`` (arm stretched or folded; |sin theta4|) or
+            ``"shoulder"`` (wrist centre on the joint-1 axis; distance [m]).
+        distance: how close it comes (angle [rad] for wrist and elbow, [m] for the shoulder).
+        t: when [s].
+        spinning_joints: 1-based joints whose speed spikes there (see :data:`SPIN_UP_FACTOR`),
+            with their peak speed [rad/s] in that window.
+    """
+
+    kind: str
+    distance: float
+    t: float
+    spinning_joints: tuple[tuple[int, float], ...]
+
+    def __str__(self) -> str:
+        unit = "m" if self.kind == "shoulder" else "rad"
+        what = {
+            "wrist": "from joint 5/7 alignment",
+            "elbow": "from stretched/folded",
+            "shoulder": "from the joint-1 axis",
+        }
+        spin = (
+            ", ".join(f"joint {j} peaks at {v:.3g} rad/s" for j, v in self.spinning_joints)
+            or "no joint spins up"
+        )
+        return f"{self.kind}: closest at t = {self.t:.3f} s, {self.distance:.3g} {unit} {what[self.kind]}; {spin}"
+
+
+@dataclass(frozen=True)
+class TrajectoryReport:
+    """The checks of a joint trajectory (see the module docstring).
+
+    Per-joint arrays are (7,), joint 1 first. ``time_scale`` is the uniform duration factor
+    that meets every limit (1.0 when none is exceeded): the duration times it.
+    """
+
+    tcp_error_m: float
+    tcp_error_rad: float
+    peak_dq: np.ndarray
+    peak_ddq: np.ndarray
+    peak_dddq: np.ndarray
+    t_peak_dq: np.ndarray
+    velocity_limits: np.ndarray
+    acceleration_limits: np.ndarray
+    jerk_limits: np.ndarray
+    violations: tuple[LimitViolation, ...]
+    time_scale: float
+    sigma_min: float
+    t_sigma_min: float
+    near_singular_times: tuple[float, float] | None
+    singularities: tuple[SingularApproach, ...]
+    branch_start: str
+    branch_switches: tuple[tuple[float, str, str], ...]
+    duration: float
+    n_samples: int
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready summary."""
+        return {
+            "n_samples": self.n_samples,
+            "duration_s": self.duration,
+            "tcp_error_m": self.tcp_error_m,
+            "tcp_error_rad": self.tcp_error_rad,
+            "peak_dq_rad_s": self.peak_dq.tolist(),
+            "peak_ddq_rad_s2": self.peak_ddq.tolist(),
+            "peak_dddq_rad_s3": self.peak_dddq.tolist(),
+            "velocity_limits_rad_s": self.velocity_limits.tolist(),
+            "acceleration_limits_rad_s2": self.acceleration_limits.tolist(),
+            "jerk_limits_rad_s3": self.jerk_limits.tolist(),
+            "limit_violations": [v.__dict__ for v in self.violations],
+            "time_scale_to_meet_limits": self.time_scale,
+            "jacobian_sigma_min": self.sigma_min,
+            "jacobian_sigma_min_t_s": self.t_sigma_min,
+            "near_singular_interval_s": list(self.near_singular_times)
+            if self.near_singular_times
+            else None,
+            "singularities": [
+                {
+                    "kind": s.kind,
+                    "distance": s.distance,
+                    "t_s": s.t,
+                    "spinning_joints": [list(j) for j in s.spinning_joints],
+                }
+                for s in self.singularities
+            ],
+            "branch_start": self.branch_start,
+            "branch_switches": [list(s) for s in self.branch_switches],
+        }
+
+    def format(self) -> str:
+        """A short human-readable summary."""
+        lines = [
+            f"Joint trajectory: {self.n_samples} samples over {self.duration:.3f} s, branch {self.branch_start}",
+            f"  TCP error of FK(q) vs the path: {self.tcp_error_m:.2e} m, {self.tcp_error_rad:.2e} rad",
+            "  peak |dq|  [rad/s]  : " + " ".join(f"{x:8.3g}" for x in self.peak_dq),
+            "  limits     [rad/s]  : " + " ".join(f"{x:8.3g}" for x in self.velocity_limits),
+            "  peak |ddq| [rad/s^2]: " + " ".join(f"{x:8.3g}" for x in self.peak_ddq),
+            "  limits     [rad/s^2]: " + " ".join(f"{x:8.3g}" for x in self.acceleration_limits),
+            f"  smallest singular value of J: {self.sigma_min:.3g} at t = {self.t_sigma_min:.3f} s"
+            + (
+                f"  (NEAR-SINGULAR, below {SIGMA_MIN_WARN:g}, from {self.near_singular_times[0]:.3f} to {self.near_singular_times[1]:.3f} s)"
+                if self.near_singular_times
+                else ""
+            ),
+        ]
+        lines += [f"  singularity {s}" for s in self.singularities]
+        if self.branch_switches:
+            lines += [
+                f"  branch switch at t = {t:.3f} s: {a} -> {b}" for t, a, b in self.branch_switches
+            ]
+        else:
+            lines.append("  no branch switch")
+        if self.violations:
+            lines.append(f"  LIMITS EXCEEDED ({len(self.violations)}):")
+            lines += [f"    {v}" for v in self.violations]
+            lines.append(
+                f"  uniform time scaling that meets every limit: duration x {self.time_scale:.4g}"
+            )
+        else:
+            lines.append("  every joint within its velocity, acceleration and jerk limits")
+        return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class JointTrajectory:
+    """A joint trajectory and its report.
+
+    Attributes:
+        t: (N,) [s]; q (N, 7) [rad] (continuous, unwrapped); dq (N, 7) [rad/s]; ddq (N, 7)
+            [rad/s^2]; dddq (N, 7) [rad/s^3] (central differences of ddq).
+        q2: the locked joint-2 angle [rad].
+        branch: (N,) IK slot taken at each sample; labels in ``longarm.ik.BRANCH_LABELS``.
+        sigma_min: (N,) smallest singular value of the 6x6 Jacobian.
+        samples: the tool path it was computed from.
+        report: the checks.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+    dddq: np.ndarray
+    q2: float
+    branch: np.ndarray
+    sigma_min: np.ndarray
+    samples: PathSamples = field(repr=False)
+    report: TrajectoryReport = field(repr=False)
+
+
+def poses_from_samples(samples: PathSamples) -> np.ndarray:
+    """``T_world_tool`` (N, 4, 4) of a sampled tool path."""
+    T = np.zeros((len(samples), 4, 4))
+    T[:, :3, :3] = samples.R_world_tool
+    T[:, :3, 3] = samples.position
+    T[:, 3, 3] = 1.0
+    return T
+
+
+def time_scale_factor(peak_dq, peak_ddq, peak_dddq, vel_lim, acc_lim, jerk_lim) -> float:
+    """Uniform duration factor meeting every limit, in closed form.
+
+    Stretching time by k divides velocities by k, accelerations by k^2 and jerks by k^3, so
+    ``k = max(1, max(dq/v), sqrt(max(ddq/a)), cbrt(max(dddq/j)))``.
+    """
+    rv = float(np.max(np.asarray(peak_dq) / vel_lim))
+    ra = float(np.max(np.asarray(peak_ddq) / acc_lim))
+    rj = float(np.max(np.asarray(peak_dddq) / jerk_lim))
+    return max(1.0, rv, math.sqrt(ra), rj ** (1.0 / 3.0))
+
+
+def _violations(
+    t: np.ndarray, values: np.ndarray, limits: np.ndarray, kind: str
+) -> list[LimitViolation]:
+    out = []
+    mag = np.abs(values)
+    for j in range(values.shape[1]):
+        over = np.flatnonzero(mag[:, j] > limits[j])
+        if over.size:
+            k = int(np.argmax(mag[:, j]))
+            out.append(
+                LimitViolation(
+                    joint=j + 1,
+                    kind=kind,
+                    peak=float(mag[k, j]),
+                    limit=float(limits[j]),
+                    ratio=float(mag[k, j] / limits[j]),
+                    t_peak=float(t[k]),
+                    t_first=float(t[over[0]]),
+                    t_last=float(t[over[-1]]),
+                )
+            )
+    return out
+
+
+def _spinning(
+    speed: np.ndarray, median: np.ndarray, k: int, vel_lim: np.ndarray
+) -> tuple[tuple[int, float], ...]:
+    """Joints whose speed (N, 7) [rad/s] spikes in a window around sample k."""
+    n = speed.shape[0]
+    half = max(int(0.025 * n), 5)  # a window of 5 % of the motion
+    w = slice(max(k - half, 0), min(k + half + 1, n))
+    peak = speed[w].max(axis=0)
+    floor = np.minimum(vel_lim, 0.05)
+    out = [
+        (j + 1, float(peak[j]))
+        for j in range(speed.shape[1])
+        if peak[j] > SPIN_UP_FACTOR * median[j] and peak[j] > floor[j]
+    ]
+    return tuple(out)
+
+
+def _singular_approaches(arm: LongArm, t, q, dq) -> tuple[SingularApproach, ...]:
+    off = arm.robot_data.dh_array[:, 0]
+    vel_lim = arm.robot_data.velocity_limits
+    speed = np.abs(dq)
+    median = np.median(speed, axis=0)
+    out = []
+    for kind, joint in (("wrist", 5), ("elbow", 3)):
+        theta = q[:, joint] + off[joint]
+        dist = np.abs(
+            np.arcsin(np.clip(np.abs(np.sin(theta)), 0.0, 1.0))
+        )  # angle to the singular set
+        k = int(np.argmin(dist))
+        out.append(
+            SingularApproach(
+                kind, float(dist[k]), float(t[k]), _spinning(speed, median, k, vel_lim)
+            )
+        )
+    r = np.hypot(*arm.wrist_centre(q)[:, :2].T)
+    k = int(np.argmin(r))
+    out.append(
+        SingularApproach("shoulder", float(r[k]), float(t[k]), _spinning(speed, median, k, vel_lim))
+    )
+    return tuple(out)
+
+
+def joint_trajectory(
+    arm: LongArm,
+    samples: PathSamples,
+    q2: float,
+    q_start: np.ndarray | str | None = None,
+    *,
+    max_step: float | None = None,
+) -> JointTrajectory:
+    """Joint positions, velocities, accelerations and jerks along a sampled tool path.
+
+    Args:
+        samples: the tool path (``BSplinePath.sample()`` or ``.at()``), world axes; needs at
+            least 3 samples, increasing in time.
+        q2: the locked joint-2 angle [rad], one of the robot's joint-2 angles.
+        q_start: start configuration or branch label for :meth:`LongArm.ik_path`.
+        max_step: largest single-joint move between samples [rad] (default of ``ik_path``).
+
+    Raises:
+        UnreachableError, PathContinuityError: from the IK, naming the sample.
+    """
+    t = np.asarray(samples.t, dtype=np.float64)
+    if t.ndim != 1 or t.shape[0] < 3 or not np.all(np.diff(t) > 0):
+        raise InputError(
+            f"samples.t must be at least 3 increasing times [s], got shape {t.shape}",
+            value=t,
+            field="samples.t",
+        )
+    T = poses_from_samples(samples)
+    path = arm.ik_path_result(T, q2, q_start, max_step=max_step)
+    q = path.q
+    free = list(FREE_JOINTS)
+    J = arm.jacobian(q)[:, :, free]
+    twist = np.concatenate([samples.velocity, samples.angular_velocity], axis=1)
+    accel = np.concatenate([samples.acceleration, samples.angular_acceleration], axis=1)
+    sigma = np.linalg.svd(J, compute_uv=False)
+    sigma_min = sigma[:, -1]
+    n = t.shape[0]
+    dq = np.zeros((n, 7))
+    with np.errstate(all="ignore"):
+        dq[:, free] = np.linalg.solve(J, twist[..., None])[..., 0]
+        bias = np.einsum("nij,nj->ni", arm.jacobian_dot(q, dq), dq)
+        ddq = np.zeros((n, 7))
+        ddq[:, free] = np.linalg.solve(J, (accel - bias)[..., None])[..., 0]
+    dddq = np.gradient(ddq, t, axis=0, edge_order=2)
+
+    data = arm.robot_data
+    dp, dr = pose_error(arm.fk(q), T)
+    peak_dq, peak_ddq, peak_dddq = np.abs(dq).max(0), np.abs(ddq).max(0), np.abs(dddq).max(0)
+    vel, acc, jerk = data.velocity_limits, data.acceleration_limits, data.jerk_limits
+    violations = (
+        _violations(t, dq, vel, "velocity")
+        + _violations(t, ddq, acc, "acceleration")
+        + _violations(t, dddq, jerk, "jerk")
+    )
+    near = np.flatnonzero(sigma_min < SIGMA_MIN_WARN)
+    k_min = int(np.argmin(sigma_min))
+    report = TrajectoryReport(
+        tcp_error_m=float(dp.max()),
+        tcp_error_rad=float(dr.max()),
+        peak_dq=peak_dq,
+        peak_ddq=peak_ddq,
+        peak_dddq=peak_dddq,
+        t_peak_dq=t[np.argmax(np.abs(dq), axis=0)],
+        velocity_limits=vel,
+        acceleration_limits=acc,
+        jerk_limits=jerk,
+        violations=tuple(violations),
+        time_scale=time_scale_factor(peak_dq, peak_ddq, peak_dddq, vel, acc, jerk),
+        sigma_min=float(sigma_min[k_min]),
+        t_sigma_min=float(t[k_min]),
+        near_singular_times=(float(t[near[0]]), float(t[near[-1]])) if near.size else None,
+        singularities=_singular_approaches(arm, t, q, dq),
+        branch_start=path.labels[int(path.branch[0])],
+        branch_switches=tuple((float(t[k]), a, b) for k, a, b in path.switches),
+        duration=float(t[-1] - t[0]),
+        n_samples=n,
+    )
+    return JointTrajectory(
+        t=t,
+        q=q,
+        dq=dq,
+        ddq=ddq,
+        dddq=dddq,
+        q2=arm.ik_solver.check_q2(q2),
+        branch=path.branch,
+        sigma_min=sigma_min,
+        samples=samples,
+        report=report,
+    )

@@ -1,0 +1,141 @@
+"""Joint trajectories: dq, ddq from the Jacobian match finite differences; the report tells the truth."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from longarm import BSplinePath, InputError, Waypoint, paper_waypoints
+from longarm.trajectory import FREE_JOINTS, time_scale_factor
+
+from .conftest import FK_TOL_M, FK_TOL_RAD
+
+#: Central differences at dt = 1 ms of a smooth joint path: error ~ dt^2 / 6 * |d3q| [rad/s] and
+#: [rad/s^2] on a path with joint jerks of order 1 rad/s^3.
+FD_RATE_TOL = 1e-6
+#: Near the wrist singularity the rates spike (|dddq| ~ 6e4 rad/s^3): relative FD tolerance there.
+FD_REL_TOL_NEAR_SINGULAR = 5e-3
+
+#: Peaks of a sampled signal move by this much when it is sampled at other phases (1 ms steps).
+SAMPLED_PEAK_TOL = 1e-6
+
+WAYPOINTS = [
+    Waypoint([6.0, 1.0, 8.0], [1.0, 0.0, 0.0, 0.0]),
+    Waypoint([5.0, 2.0, 9.0], [0.9238795325112867, 0.0, 0.3826834323650898, 0.0]),
+    Waypoint([7.0, -1.0, 7.0], [0.9238795325112867, 0.3826834323650898, 0.0, 0.0]),
+]
+
+
+@pytest.fixture(scope="module")
+def paper_trajectory(arm):
+    samples = BSplinePath(paper_waypoints(), duration=12.0).sample(1e-3)
+    return arm.joint_trajectory(samples, 0.0)
+
+
+@pytest.fixture(scope="module")
+def smooth_trajectory(arm):
+    samples = BSplinePath(WAYPOINTS, duration=10.0, through=True).sample(1e-3)
+    return arm.joint_trajectory(samples, 0.0)
+
+
+def test_shapes_and_tcp_error(paper_trajectory):
+    tr = paper_trajectory
+    assert tr.t.shape == (
+        12001,
+    ) and tr.q.shape == tr.dq.shape == tr.ddq.shape == tr.dddq.shape == (12001, 7)
+    assert tr.report.tcp_error_m < FK_TOL_M and tr.report.tcp_error_rad < FK_TOL_RAD
+    assert (tr.dq[:, 1] == 0).all() and (tr.q[:, 1] == 0).all()  # joint 2 locked
+
+
+def test_rates_match_finite_differences_away_from_singularities(smooth_trajectory):
+    tr = smooth_trajectory
+    fd_dq = np.gradient(tr.q, tr.t, axis=0, edge_order=2)
+    fd_ddq = np.gradient(tr.dq, tr.t, axis=0, edge_order=2)
+    np.testing.assert_allclose(tr.dq, fd_dq, atol=FD_RATE_TOL)
+    np.testing.assert_allclose(tr.ddq, fd_ddq, atol=FD_RATE_TOL)
+    assert tr.report.sigma_min > 0.1 and tr.report.near_singular_times is None
+
+
+def test_rates_match_finite_differences_on_the_paper_path(paper_trajectory):
+    tr = paper_trajectory
+    for analytic, integral in ((tr.dq, tr.q), (tr.ddq, tr.dq)):
+        fd = np.gradient(integral, tr.t, axis=0, edge_order=2)
+        scale = np.abs(analytic).max(axis=0) + 1e-12
+        assert (np.abs(fd - analytic) / scale).max() < FD_REL_TOL_NEAR_SINGULAR
+
+
+def test_rates_reproduce_the_tcp_twist(arm, paper_trajectory):
+    tr = paper_trajectory
+    k = np.arange(0, 12001, 97)
+    J = arm.jacobian(tr.q[k])
+    twist = np.einsum("nij,nj->ni", J, tr.dq[k])
+    np.testing.assert_allclose(twist[:, :3], tr.samples.velocity[k], atol=1e-9)
+    np.testing.assert_allclose(twist[:, 3:], tr.samples.angular_velocity[k], atol=1e-9)
+    acc = np.einsum("nij,nj->ni", J, tr.ddq[k]) + np.einsum(
+        "nij,nj->ni", arm.jacobian_dot(tr.q[k], tr.dq[k]), tr.dq[k]
+    )
+    np.testing.assert_allclose(acc[:, :3], tr.samples.acceleration[k], atol=1e-8)
+    np.testing.assert_allclose(acc[:, 3:], tr.samples.angular_acceleration[k], atol=1e-8)
+
+
+def test_paper_path_report_shows_the_wrist_singularity(paper_trajectory):
+    rep = paper_trajectory.report
+    wrist = next(s for s in rep.singularities if s.kind == "wrist")
+    assert wrist.distance < 0.02 and 7.5 < wrist.t < 8.5
+    spinning = dict(wrist.spinning_joints)
+    assert 5 in spinning and 7 in spinning and spinning[5] > 10.0  # q5 and q7 spin up
+    assert rep.near_singular_times is not None and rep.sigma_min < 0.05
+    assert abs(rep.t_sigma_min - wrist.t) < 0.05
+    v5 = next(v for v in rep.violations if v.joint == 5 and v.kind == "velocity")
+    assert v5.ratio > 10 and abs(v5.t_peak - wrist.t) < 0.05
+    text = rep.format()
+    assert "NEAR-SINGULAR" in text and "joint 5 peaks at" in text and "LIMITS EXCEEDED" in text
+    summary = rep.to_dict()
+    assert (
+        summary["singularities"][0]["kind"] == "wrist" and summary["time_scale_to_meet_limits"] > 10
+    )
+
+
+def test_time_scaling_meets_every_limit(arm, smooth_trajectory):
+    rep = smooth_trajectory.report
+    assert rep.violations and rep.time_scale > 1.0
+    k = rep.time_scale
+    slow = BSplinePath(WAYPOINTS, duration=10.0 * k, through=True).sample(1e-3)
+    rep2 = arm.joint_trajectory(slow, 0.0).report
+    # limits met up to the sampling of the peaks (the slower path is sampled at other phases)
+    assert (rep2.peak_dq <= rep2.velocity_limits * (1 + SAMPLED_PEAK_TOL)).all()
+    assert (rep2.peak_ddq <= rep2.acceleration_limits * (1 + SAMPLED_PEAK_TOL)).all()
+    assert (rep2.peak_dddq <= rep2.jerk_limits * (1 + 1e-3)).all()  # jerk by finite differences
+    # and the binding limit is met with equality: the scaling is not conservative
+    binding = max(
+        np.max(rep2.peak_dq / rep2.velocity_limits),
+        np.sqrt(np.max(rep2.peak_ddq / rep2.acceleration_limits)),
+        np.cbrt(np.max(rep2.peak_dddq / rep2.jerk_limits)),
+    )
+    assert binding == pytest.approx(1.0, abs=1e-3)
+
+
+def test_time_scale_factor_closed_form():
+    lim = np.ones(7)
+    assert (
+        time_scale_factor(np.full(7, 0.5), np.full(7, 0.5), np.full(7, 0.5), lim, lim, lim) == 1.0
+    )
+    assert time_scale_factor(
+        np.full(7, 2.0), np.zeros(7), np.zeros(7), lim, lim, lim
+    ) == pytest.approx(2.0)
+    assert time_scale_factor(
+        np.zeros(7), np.full(7, 9.0), np.zeros(7), lim, lim, lim
+    ) == pytest.approx(3.0)
+    assert time_scale_factor(
+        np.zeros(7), np.zeros(7), np.full(7, 8.0), lim, lim, lim
+    ) == pytest.approx(2.0)
+
+
+def test_free_joints_exclude_joint_2():
+    assert FREE_JOINTS == (0, 2, 3, 4, 5, 6)
+
+
+def test_too_few_samples(arm):
+    samples = BSplinePath(paper_waypoints(), duration=12.0).at([0.0, 1.0])
+    with pytest.raises(InputError, match=r"samples\.t must be at least 3 increasing times"):
+        arm.joint_trajectory(samples, 0.0)
