@@ -88,6 +88,9 @@ def test_paper_path_report_shows_the_wrist_singularity(paper_trajectory):
     assert abs(rep.t_sigma_min - wrist.t) < 0.05
     v5 = next(v for v in rep.violations if v.joint == 5 and v.kind == "velocity")
     assert v5.ratio > 10 and abs(v5.t_peak - wrist.t) < 0.05
+    # the continuous path winds q7 a half turn past its +-pi limit: a position violation
+    p7 = next(v for v in rep.violations if v.joint == 7 and v.kind == "position")
+    assert p7.peak > np.pi and p7.ratio == pytest.approx(p7.peak - np.pi)
     text = rep.format()
     assert "NEAR-SINGULAR" in text and "joint 5 peaks at" in text and "LIMITS EXCEEDED" in text
     summary = rep.to_dict()

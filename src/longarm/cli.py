@@ -129,6 +129,57 @@ def _flag_names(bits: int) -> str:
     return " ".join(f.name.lower() + "-singular" for f in Singularity if f and bits & f)
 
 
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from longarm._progress import Progress
+    from longarm.model import LongArm
+    from longarm.plan import plan, settings_from, write_outputs
+    from longarm.waypoints import load_waypoints
+
+    wf = load_waypoints(args.waypoints) if args.waypoints is not None else None
+    waypoints, settings = settings_from(
+        wf,
+        duration=args.duration,
+        dt=args.dt,
+        q2=args.q2,
+        through=args.through,
+        orientation=args.orientation,
+        degree=args.degree,
+        fit_limits=args.fit_limits or None,
+    )
+    source = args.waypoints if args.waypoints is not None else "the paper's example (Eq. 7)"
+    progress = not args.quiet
+    with Progress("planning", 2, enabled=progress) as bar:
+        arm = LongArm.load(args.robot)
+        bar.update()
+        result = plan(waypoints, settings, arm=arm)
+        bar.update()
+    s = result.settings
+    print(
+        f"Planned {source}: {len(waypoints)} waypoints, {s.duration:g} s at dt = {s.dt:g} s, degree {s.degree}, "
+        f"{'through the targets' if s.through else 'approximating'}, orientation {s.orientation}, q2 = {s.q2:g} rad"
+    )
+    if result.time_scale_applied > 1.0:
+        print(
+            f"--fit-limits: duration stretched by x{result.time_scale_applied:.4g} to meet every joint limit"
+        )
+    print(result.trajectory.report.format())
+    n_fig = 0 if args.no_plots else 8
+    with Progress("writing files", n_fig, enabled=progress and n_fig > 0) as bar:
+        files = write_outputs(result, args.out, plots=not args.no_plots, progress=bar)
+    if args.html is not None:
+        files.append(_export_html(arm, result, args.html))
+    print(f"wrote {len(files)} files to {args.out}: " + ", ".join(p.name for p in files))
+    return 0
+
+
+def _export_html(arm, result, path: Path) -> Path:
+    try:
+        from longarm.viewer import export_html
+    except ImportError as exc:  # pragma: no cover - the viewer ships with longarm
+        raise LongArmError(f"the HTML export needs the viewer: {exc}", value=str(path)) from None
+    return export_html(arm, result, path)
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     if args.name not in _BENCHES:
         known = ", ".join(sorted(_BENCHES))
@@ -190,6 +241,58 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=_cmd_validate)
 
+    p = sub.add_parser(
+        "plan",
+        help="plan a tool path and joint trajectory (default: the paper's example) and write files",
+        description="Waypoints -> B-spline tool path -> joint trajectory. Writes trajectory.csv, "
+        "trajectory.npz, summary.json and the paper's Figs. 3-10 into --out. Options override the "
+        "waypoints file, which overrides the paper's settings.",
+    )
+    p.add_argument(
+        "waypoints",
+        nargs="?",
+        type=Path,
+        default=None,
+        help="waypoints YAML file (default: the paper's Eq. 7)",
+    )
+    _add_robot_arg(p)
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("longarm-out"),
+        help="output folder (default ./longarm-out)",
+    )
+    p.add_argument("--duration", type=_positive_float, default=None, help="T_end [s] (paper: 12)")
+    p.add_argument(
+        "--dt", type=_positive_float, default=None, help="sampling step [s] (paper: 0.001)"
+    )
+    p.add_argument("--q2", type=float, default=None, help="locked joint-2 angle [rad] (default 0)")
+    p.add_argument(
+        "--through",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="pass through every target (default: the paper's approximating spline)",
+    )
+    p.add_argument(
+        "--orientation",
+        choices=("axis-angle", "so3"),
+        default=None,
+        help="orientation method (paper: axis-angle)",
+    )
+    p.add_argument("--degree", type=int, default=None, help="B-spline degree (paper: 4)")
+    p.add_argument(
+        "--fit-limits", action="store_true", help="stretch the duration to meet every joint limit"
+    )
+    p.add_argument("--no-plots", action="store_true", help="do not write the figures")
+    p.add_argument(
+        "--html",
+        type=Path,
+        default=None,
+        help="also write a self-contained HTML animation to this file",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.set_defaults(func=_cmd_plan)
+
     p = sub.add_parser("ik", help="all eight analytic IK branches for one tool pose")
     _add_robot_arg(p)
     where = p.add_mutually_exclusive_group(required=True)
@@ -223,6 +326,16 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_bench)
 
     return parser
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
 
 
 def _positive_int(text: str) -> int:

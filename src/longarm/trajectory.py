@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from longarm.errors import InputError
+from longarm.ik_path import DEFAULT_MAX_STEP
 from longarm.model import pose_error
 
 if TYPE_CHECKING:
@@ -41,6 +42,9 @@ __all__ = [
 
 #: Indices of the six joints the IK solves (joint 2, index 1, is locked).
 FREE_JOINTS = (0, 2, 3, 4, 5, 6)
+#: Joint speed above which a step between samples counts as a jump, not motion [rad/s]: with
+#: coarse sampling the allowed step grows with dt (from ik_path's 0.2 rad, up to 1 rad).
+MAX_JOINT_RATE = 100.0
 #: Smallest singular value of the 6x6 Jacobian below which the report calls it near-singular.
 #: J mixes [m/rad] and [1] entries; for a 15 m arm its largest singular values are ~10 m/rad.
 SIGMA_MIN_WARN = 0.05
@@ -55,8 +59,11 @@ class LimitViolation:
 
     Attributes:
         joint: 1-based joint number.
-        kind: ``"velocity"`` [rad/s], ``"acceleration"`` [rad/s^2] or ``"jerk"`` [rad/s^3].
-        peak: the largest absolute value; ``limit``: the robot's limit; ``ratio``: peak / limit.
+        kind: ``"position"`` [rad], ``"velocity"`` [rad/s], ``"acceleration"`` [rad/s^2] or
+            ``"jerk"`` [rad/s^3].
+        peak: the largest absolute value (for a position: the value farthest outside);
+            ``limit``: the robot's limit (the bound crossed); ``ratio``: peak / limit (for a
+            position: how far outside [rad]).
         t_peak: when the peak happens [s]; ``t_first``, ``t_last``: the first and last time
             the limit is exceeded [s].
     """
@@ -71,6 +78,12 @@ class LimitViolation:
     t_last: float
 
     def __str__(self) -> str:
+        if self.kind == "position":
+            return (
+                f"joint {self.joint} position: reaches {self.peak:.4g} rad at t = {self.t_peak:.3f} s, "
+                f"{self.ratio:.3g} rad beyond its limit {self.limit:.4g} rad (outside from {self.t_first:.3f} to "
+                f"{self.t_last:.3f} s; the continuous path cannot be wrapped back into the limits)"
+            )
         unit = {"velocity": "rad/s", "acceleration": "rad/s^2", "jerk": "rad/s^3"}[self.kind]
         return (
             f"joint {self.joint} {self.kind}: peak {self.peak:.4g} {unit} at t = {self.t_peak:.3f} s, "
@@ -199,10 +212,12 @@ class TrajectoryReport:
             lines.append(f"  LIMITS EXCEEDED ({len(self.violations)}):")
             lines += [f"    {v}" for v in self.violations]
             lines.append(
-                f"  uniform time scaling that meets every limit: duration x {self.time_scale:.4g}"
+                f"  uniform time scaling that meets every rate limit (velocity, acceleration, jerk): duration x {self.time_scale:.4g}"
             )
         else:
-            lines.append("  every joint within its velocity, acceleration and jerk limits")
+            lines.append(
+                "  every joint within its position, velocity, acceleration and jerk limits"
+            )
         return "\n".join(lines)
 
 
@@ -277,6 +292,32 @@ def _violations(
     return out
 
 
+def _position_violations(
+    t: np.ndarray, q: np.ndarray, lower: np.ndarray, upper: np.ndarray
+) -> list[LimitViolation]:
+    out = []
+    for j in range(q.shape[1]):
+        above, below = q[:, j] - upper[j], lower[j] - q[:, j]
+        excess = np.maximum(above, below)
+        outside = np.flatnonzero(excess > 1e-12)
+        if outside.size:
+            k = int(np.argmax(excess))
+            bound = upper[j] if above[k] >= below[k] else lower[j]
+            out.append(
+                LimitViolation(
+                    joint=j + 1,
+                    kind="position",
+                    peak=float(q[k, j]),
+                    limit=float(bound),
+                    ratio=float(excess[k]),
+                    t_peak=float(t[k]),
+                    t_first=float(t[outside[0]]),
+                    t_last=float(t[outside[-1]]),
+                )
+            )
+    return out
+
+
 def _spinning(
     speed: np.ndarray, median: np.ndarray, k: int, vel_lim: np.ndarray
 ) -> tuple[tuple[int, float], ...]:
@@ -334,7 +375,8 @@ def joint_trajectory(
             least 3 samples, increasing in time.
         q2: the locked joint-2 angle [rad], one of the robot's joint-2 angles.
         q_start: start configuration or branch label for :meth:`LongArm.ik_path`.
-        max_step: largest single-joint move between samples [rad] (default of ``ik_path``).
+        max_step: largest single-joint move between samples [rad]; default
+            ``max(0.2, min(1, MAX_JOINT_RATE * dt))``.
 
     Raises:
         UnreachableError, PathContinuityError: from the IK, naming the sample.
@@ -347,6 +389,8 @@ def joint_trajectory(
             field="samples.t",
         )
     T = poses_from_samples(samples)
+    if max_step is None:  # a jump guard that follows the sampling: see MAX_JOINT_RATE
+        max_step = max(DEFAULT_MAX_STEP, min(1.0, MAX_JOINT_RATE * float(np.max(np.diff(t)))))
     path = arm.ik_path_result(T, q2, q_start, max_step=max_step)
     q = path.q
     free = list(FREE_JOINTS)
@@ -369,7 +413,8 @@ def joint_trajectory(
     peak_dq, peak_ddq, peak_dddq = np.abs(dq).max(0), np.abs(ddq).max(0), np.abs(dddq).max(0)
     vel, acc, jerk = data.velocity_limits, data.acceleration_limits, data.jerk_limits
     violations = (
-        _violations(t, dq, vel, "velocity")
+        _position_violations(t, q, data.q_lower, data.q_upper)
+        + _violations(t, dq, vel, "velocity")
         + _violations(t, ddq, acc, "acceleration")
         + _violations(t, dddq, jerk, "jerk")
     )

@@ -17,14 +17,13 @@ primitives by volume, so its centre of mass and inertia follow the drawn geometr
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
+from longarm._io import atomic_write_text
 from longarm.robot_data import DHRow, LinkBody, RobotData
 
 __all__ = [
@@ -312,13 +311,5 @@ def write_urdf(data: RobotData, path: str | Path | None = None) -> Path:
     """
     path = Path(path) if path is not None else data.source.with_suffix(".urdf")
     text = urdf_text(data)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write_text(path, text)
     return path
