@@ -102,3 +102,9 @@ def test_bench_ik_runs_small(capsys):
     out = capsys.readouterr().out
     assert "longarm ik, 8 branches" in out and "Pinocchio CLIK" in out and "ratio" in out
     assert "121 poses of the paper's path" in out
+
+
+def test_bench_plan_runs_small(capsys):
+    assert main(["bench", "plan", "--repeats", "1", "--dt", "0.05"]) == 0
+    out = capsys.readouterr().out
+    assert "longarm  path + IK + dq/ddq + report" in out and "241 samples" in out

@@ -14,7 +14,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["CHUNK", "ChainChunk", "SoAChain"]
+__all__ = [
+    "CHUNK",
+    "ChainChunk",
+    "SoAChain",
+    "chunk_frames",
+    "chunk_jacobian",
+    "chunk_jacobian_dot",
+]
 
 #: Configurations per chunk (keeps the vectors in cache).
 CHUNK = 8192
@@ -101,14 +108,8 @@ class SoAChain:
     def frame(self, q: np.ndarray, name: str) -> np.ndarray:
         """``T_world_frame`` (N, 4, 4)."""
         out = np.empty((q.shape[0], 4, 4))
-        out[:, 3] = (0.0, 0.0, 0.0, 1.0)
         for ch in self.chunks(q):
-            R, p = ch.frames[name]
-            block = out[ch.sl]
-            for r in range(3):
-                for k in range(3):
-                    block[:, r, k] = R[r][k]
-                block[:, r, 3] = p[r]
+            _write_frame(out[ch.sl], ch, name)
         return out
 
     def frame_position(self, q: np.ndarray, name: str) -> np.ndarray:
@@ -124,48 +125,91 @@ class SoAChain:
         """Jacobian of a frame's origin, LOCAL_WORLD_ALIGNED rows [v; omega] (N, 6, n_joints)."""
         out = np.empty((q.shape[0], 6, len(self.placements)))
         for ch in self.chunks(q):
-            pt = ch.frames[frame][1]
-            block = out[ch.sl]
-            for i, (z, p) in enumerate(zip(ch.z, ch.p, strict=True)):
-                v = _cross(z, [pt[0] - p[0], pt[1] - p[1], pt[2] - p[2]])
-                for r in range(3):
-                    block[:, r, i] = v[r]
-                    block[:, 3 + r, i] = z[r]
+            _write_jacobian(out[ch.sl], ch, frame)
         return out
 
     def jacobian_dot(self, q: np.ndarray, dq: np.ndarray, frame: str) -> np.ndarray:
-        """d/dt of :meth:`jacobian` along the joint velocity dq (N, n_joints) (N, 6, n_joints).
-
-        Joint i's axis z_i and origin p_i move with the links upstream of it:
-        ``dz_i = w_{i-1} x z_i`` and ``dp_i = sum_{j<i} dq_j z_j x (p_i - p_j)``, with
-        ``w_{i-1} = sum_{j<i} dq_j z_j``; the column ``[z_i x (p - p_i); z_i]`` differentiates to
-        ``[dz_i x (p - p_i) + z_i x (dp - dp_i); dz_i]``.
-        """
-        n_j = len(self.placements)
-        out = np.empty((q.shape[0], 6, n_j))
+        """d/dt of :meth:`jacobian` along the joint velocity dq (N, n_joints) (N, 6, n_joints)."""
+        out = np.empty((q.shape[0], 6, len(self.placements)))
         for ch in self.chunks(q):
-            d = dq[ch.sl].T
-            pt = ch.frames[frame][1]
-            arms = [[pt[r] - p[r] for r in range(3)] for p in ch.p]
-            w: Vec3 = [0.0, 0.0, 0.0]  # angular velocity of the link before joint i
-            c: Vec3 = [0.0, 0.0, 0.0]  # sum_{j<i} dq_j z_j x p_j
-            dzs, dps = [], []
-            dpt: Vec3 = [0.0, 0.0, 0.0]
-            for i, (z, p) in enumerate(zip(ch.z, ch.p, strict=True)):
-                dzs.append(_cross(w, z))
-                wp = _cross(w, p)
-                dps.append([wp[r] - c[r] for r in range(3)])
-                wz = [d[i] * z[r] for r in range(3)]
-                zxp = _cross(wz, p)
-                w = [w[r] + wz[r] for r in range(3)]
-                c = [c[r] + zxp[r] for r in range(3)]
-                va = _cross(wz, arms[i])
-                dpt = [dpt[r] + va[r] for r in range(3)]
-            block = out[ch.sl]
-            for i in range(n_j):
-                a = _cross(dzs[i], arms[i])
-                b = _cross(ch.z[i], [dpt[r] - dps[i][r] for r in range(3)])
-                for r in range(3):
-                    block[:, r, i] = a[r] + b[r]
-                    block[:, 3 + r, i] = dzs[i][r]
+            _write_jacobian_dot(out[ch.sl], ch, dq[ch.sl], frame)
         return out
+
+    def evaluate(self, q: np.ndarray) -> list[ChainChunk]:
+        """The chain at q, kept, so that one pass serves several of the ``chunk_*`` functions."""
+        return list(self.chunks(q))
+
+
+def _write_frame(block: np.ndarray, ch: ChainChunk, name: str) -> None:
+    R, p = ch.frames[name]
+    block[:, 3] = (0.0, 0.0, 0.0, 1.0)
+    for r in range(3):
+        for k in range(3):
+            block[:, r, k] = R[r][k]
+        block[:, r, 3] = p[r]
+
+
+def _write_jacobian(block: np.ndarray, ch: ChainChunk, frame: str) -> None:
+    pt = ch.frames[frame][1]
+    for i, (z, p) in enumerate(zip(ch.z, ch.p, strict=True)):
+        v = _cross(z, [pt[0] - p[0], pt[1] - p[1], pt[2] - p[2]])
+        for r in range(3):
+            block[:, r, i] = v[r]
+            block[:, 3 + r, i] = z[r]
+
+
+def _write_jacobian_dot(block: np.ndarray, ch: ChainChunk, dq: np.ndarray, frame: str) -> None:
+    """d/dt of the Jacobian along dq (chunk, n_joints).
+
+    Joint i's axis z_i and origin p_i move with the links upstream of it:
+    ``dz_i = w_{i-1} x z_i`` and ``dp_i = sum_{j<i} dq_j z_j x (p_i - p_j)``, with
+    ``w_{i-1} = sum_{j<i} dq_j z_j``; the column ``[z_i x (p - p_i); z_i]`` differentiates to
+    ``[dz_i x (p - p_i) + z_i x (dp - dp_i); dz_i]``.
+    """
+    d = dq.T
+    pt = ch.frames[frame][1]
+    arms = [[pt[r] - p[r] for r in range(3)] for p in ch.p]
+    w: Vec3 = [0.0, 0.0, 0.0]  # angular velocity of the link before joint i
+    c: Vec3 = [0.0, 0.0, 0.0]  # sum_{j<i} dq_j z_j x p_j
+    dzs, dps = [], []
+    dpt: Vec3 = [0.0, 0.0, 0.0]  # velocity of the frame's origin
+    for i, (z, p) in enumerate(zip(ch.z, ch.p, strict=True)):
+        dzs.append(_cross(w, z))
+        wp = _cross(w, p)
+        dps.append([wp[r] - c[r] for r in range(3)])
+        wz = [d[i] * z[r] for r in range(3)]
+        zxp = _cross(wz, p)
+        w = [w[r] + wz[r] for r in range(3)]
+        c = [c[r] + zxp[r] for r in range(3)]
+        va = _cross(wz, arms[i])
+        dpt = [dpt[r] + va[r] for r in range(3)]
+    for i in range(len(ch.z)):
+        a = _cross(dzs[i], arms[i])
+        b = _cross(ch.z[i], [dpt[r] - dps[i][r] for r in range(3)])
+        for r in range(3):
+            block[:, r, i] = a[r] + b[r]
+            block[:, 3 + r, i] = dzs[i][r]
+
+
+def chunk_frames(chunks: list[ChainChunk], n: int, name: str) -> np.ndarray:
+    """``T_world_frame`` (N, 4, 4) from an evaluated chain."""
+    out = np.empty((n, 4, 4))
+    for ch in chunks:
+        _write_frame(out[ch.sl], ch, name)
+    return out
+
+
+def chunk_jacobian(chunks: list[ChainChunk], n: int, n_joints: int, frame: str) -> np.ndarray:
+    """The frame's Jacobian (N, 6, n_joints) from an evaluated chain."""
+    out = np.empty((n, 6, n_joints))
+    for ch in chunks:
+        _write_jacobian(out[ch.sl], ch, frame)
+    return out
+
+
+def chunk_jacobian_dot(chunks: list[ChainChunk], dq: np.ndarray, frame: str) -> np.ndarray:
+    """Its time derivative along dq (N, n_joints) from an evaluated chain."""
+    out = np.empty((dq.shape[0], 6, dq.shape[1]))
+    for ch in chunks:
+        _write_jacobian_dot(out[ch.sl], ch, dq[ch.sl], frame)
+    return out

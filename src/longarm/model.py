@@ -19,13 +19,20 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from longarm._checks import as_batch
-from longarm._soa import SoAChain
+from longarm._checks import as_batch, as_finite_array
+from longarm._soa import SoAChain, chunk_frames, chunk_jacobian, chunk_jacobian_dot
 from longarm.errors import InputError, RobotDataError
 from longarm.robot_data import RobotData, load_robot_data
 from longarm.urdf import urdf_text
 
-__all__ = ["TOOL_FRAME", "WRIST_FRAME", "LongArm", "pose_error", "rotation_angle_between"]
+__all__ = [
+    "TOOL_FRAME",
+    "WRIST_FRAME",
+    "BatchKinematics",
+    "LongArm",
+    "pose_error",
+    "rotation_angle_between",
+]
 
 #: Name of the TCP frame in the URDF / Pinocchio model.
 TOOL_FRAME = "tool"
@@ -63,6 +70,30 @@ def pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[np.ndarray, np.ndarray
     """
     dp = np.linalg.norm(T_a[..., :3, 3] - T_b[..., :3, 3], axis=-1)
     return dp, rotation_angle_between(T_a[..., :3, :3], T_b[..., :3, :3])
+
+
+class BatchKinematics:
+    """The kinematic chain at a batch of configurations (see :meth:`LongArm.batch_kinematics`)."""
+
+    def __init__(self, chunks, n: int, n_joints: int) -> None:
+        self._chunks, self.n, self._n_joints = chunks, n, n_joints
+
+    def T_world_tool(self) -> np.ndarray:
+        """(N, 4, 4) [m]"""
+        return chunk_frames(self._chunks, self.n, TOOL_FRAME)
+
+    def p_world_wrist(self) -> np.ndarray:
+        """Wrist centre (N, 3) [m]"""
+        return chunk_frames(self._chunks, self.n, WRIST_FRAME)[:, :3, 3]
+
+    def jacobian(self) -> np.ndarray:
+        """(N, 6, 7), rows [v; omega], world axes (LOCAL_WORLD_ALIGNED)."""
+        return chunk_jacobian(self._chunks, self.n, self._n_joints, TOOL_FRAME)
+
+    def jacobian_dot(self, dq: np.ndarray) -> np.ndarray:
+        """(N, 6, 7) along the joint velocities dq (N, 7) [rad/s]."""
+        dqb = as_finite_array(dq, "dq", shape=(self.n, self._n_joints))
+        return chunk_jacobian_dot(self._chunks, dqb, TOOL_FRAME)
 
 
 class LongArm:
@@ -166,6 +197,15 @@ class LongArm:
     # ------------------------------------------------------------------ kinematics
     def _q(self, q: np.ndarray, name: str = "q") -> tuple[np.ndarray, bool]:
         return as_batch(q, name, (self.n_joints,))
+
+    def batch_kinematics(self, q: np.ndarray) -> BatchKinematics:
+        """The chain evaluated once at a batch q (N, 7) [rad], for several quantities.
+
+        ``arm.batch_kinematics(q).jacobian()`` equals ``arm.jacobian(q)`` and so on, without
+        evaluating the chain again for each.
+        """
+        qb, _ = self._q(q)
+        return BatchKinematics(self._soa.evaluate(qb), qb.shape[0], self.n_joints)
 
     def joint_frames(self, q: np.ndarray) -> np.ndarray:
         """World poses of the seven joint frames, ``T_world_joint_i`` (N, 7, 4, 4) [m].

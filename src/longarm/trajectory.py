@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -230,7 +231,7 @@ class JointTrajectory:
             [rad/s^2]; dddq (N, 7) [rad/s^3] (central differences of ddq).
         q2: the locked joint-2 angle [rad].
         branch: (N,) IK slot taken at each sample; labels in ``longarm.ik.BRANCH_LABELS``.
-        sigma_min: (N,) smallest singular value of the 6x6 Jacobian.
+        jacobian: (N, 6, 6) TCP Jacobian of the six free joints (rows [v; omega], world axes).
         samples: the tool path it was computed from.
         report: the checks.
     """
@@ -242,9 +243,32 @@ class JointTrajectory:
     dddq: np.ndarray
     q2: float
     branch: np.ndarray
-    sigma_min: np.ndarray
+    jacobian: np.ndarray = field(repr=False)
     samples: PathSamples = field(repr=False)
     report: TrajectoryReport = field(repr=False)
+
+    @cached_property
+    def sigma_min(self) -> np.ndarray:
+        """(N,) smallest singular value of the 6x6 Jacobian at every sample (SVD, computed on
+        first use: the report finds its minimum without it)."""
+        return np.linalg.svd(self.jacobian, compute_uv=False)[:, -1]
+
+
+def _sigma_min_search(J: np.ndarray, J_inv: np.ndarray) -> tuple[int, float, np.ndarray]:
+    """The sample of the smallest sigma_min(J), its value, and the samples below
+    :data:`SIGMA_MIN_WARN`, exactly, with SVDs of only the samples that can matter.
+
+    With F = |J^-1|_F (Frobenius), 1/F <= sigma_min <= sqrt(6)/F. The global minimum is at most
+    U = min sqrt(6)/F, so only samples with 1/F <= U can hold it; only samples with
+    1/F < SIGMA_MIN_WARN can be below the warning level. Those alone get an SVD.
+    """
+    F = np.sqrt(np.einsum("nij,nij->n", J_inv, J_inv))
+    with np.errstate(divide="ignore"):
+        lower, upper = 1.0 / F, np.sqrt(6.0) / F
+    cand = np.flatnonzero((lower <= upper.min()) | (lower < SIGMA_MIN_WARN))
+    sig = np.linalg.svd(J[cand], compute_uv=False)[:, -1]
+    k = int(np.argmin(sig))
+    return int(cand[k]), float(sig[k]), cand[sig < SIGMA_MIN_WARN]
 
 
 def poses_from_samples(samples: PathSamples) -> np.ndarray:
@@ -335,7 +359,7 @@ def _spinning(
     return tuple(out)
 
 
-def _singular_approaches(arm: LongArm, t, q, dq) -> tuple[SingularApproach, ...]:
+def _singular_approaches(arm: LongArm, t, q, dq, p_wrist) -> tuple[SingularApproach, ...]:
     off = arm.robot_data.dh_array[:, 0]
     vel_lim = arm.robot_data.velocity_limits
     speed = np.abs(dq)
@@ -352,7 +376,7 @@ def _singular_approaches(arm: LongArm, t, q, dq) -> tuple[SingularApproach, ...]
                 kind, float(dist[k]), float(t[k]), _spinning(speed, median, k, vel_lim)
             )
         )
-    r = np.hypot(*arm.wrist_centre(q)[:, :2].T)
+    r = np.hypot(p_wrist[:, 0], p_wrist[:, 1])
     k = int(np.argmin(r))
     out.append(
         SingularApproach("shoulder", float(r[k]), float(t[k]), _spinning(speed, median, k, vel_lim))
@@ -394,22 +418,25 @@ def joint_trajectory(
     path = arm.ik_path_result(T, q2, q_start, max_step=max_step)
     q = path.q
     free = list(FREE_JOINTS)
-    J = arm.jacobian(q)[:, :, free]
+    kin = arm.batch_kinematics(q)  # one pass of the chain for J, Jdot, FK and the wrist centre
+    J = kin.jacobian()[:, :, free]
     twist = np.concatenate([samples.velocity, samples.angular_velocity], axis=1)
     accel = np.concatenate([samples.acceleration, samples.angular_acceleration], axis=1)
-    sigma = np.linalg.svd(J, compute_uv=False)
-    sigma_min = sigma[:, -1]
     n = t.shape[0]
     dq = np.zeros((n, 7))
     with np.errstate(all="ignore"):
-        dq[:, free] = np.linalg.solve(J, twist[..., None])[..., 0]
-        bias = np.einsum("nij,nj->ni", arm.jacobian_dot(q, dq), dq)
+        try:
+            J_inv = np.linalg.inv(J)  # one factorisation for both solves
+        except np.linalg.LinAlgError:  # exactly singular somewhere: least squares there
+            J_inv = np.linalg.pinv(J)
+        dq[:, free] = np.einsum("nij,nj->ni", J_inv, twist)
+        bias = np.einsum("nij,nj->ni", kin.jacobian_dot(dq), dq)
         ddq = np.zeros((n, 7))
-        ddq[:, free] = np.linalg.solve(J, (accel - bias)[..., None])[..., 0]
+        ddq[:, free] = np.einsum("nij,nj->ni", J_inv, accel - bias)
     dddq = np.gradient(ddq, t, axis=0, edge_order=2)
 
     data = arm.robot_data
-    dp, dr = pose_error(arm.fk(q), T)
+    dp, dr = pose_error(kin.T_world_tool(), T)
     peak_dq, peak_ddq, peak_dddq = np.abs(dq).max(0), np.abs(ddq).max(0), np.abs(dddq).max(0)
     vel, acc, jerk = data.velocity_limits, data.acceleration_limits, data.jerk_limits
     violations = (
@@ -418,8 +445,7 @@ def joint_trajectory(
         + _violations(t, ddq, acc, "acceleration")
         + _violations(t, dddq, jerk, "jerk")
     )
-    near = np.flatnonzero(sigma_min < SIGMA_MIN_WARN)
-    k_min = int(np.argmin(sigma_min))
+    k_min, sigma_lowest, near = _sigma_min_search(J, J_inv)
     report = TrajectoryReport(
         tcp_error_m=float(dp.max()),
         tcp_error_rad=float(dr.max()),
@@ -432,10 +458,10 @@ def joint_trajectory(
         jerk_limits=jerk,
         violations=tuple(violations),
         time_scale=time_scale_factor(peak_dq, peak_ddq, peak_dddq, vel, acc, jerk),
-        sigma_min=float(sigma_min[k_min]),
+        sigma_min=sigma_lowest,
         t_sigma_min=float(t[k_min]),
         near_singular_times=(float(t[near[0]]), float(t[near[-1]])) if near.size else None,
-        singularities=_singular_approaches(arm, t, q, dq),
+        singularities=_singular_approaches(arm, t, q, dq, kin.p_world_wrist()),
         branch_start=path.labels[int(path.branch[0])],
         branch_switches=tuple((float(t[k]), a, b) for k, a, b in path.switches),
         duration=float(t[-1] - t[0]),
@@ -449,7 +475,7 @@ def joint_trajectory(
         dddq=dddq,
         q2=arm.ik_solver.check_q2(q2),
         branch=path.branch,
-        sigma_min=sigma_min,
+        jacobian=J,
         samples=samples,
         report=report,
     )
