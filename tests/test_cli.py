@@ -105,6 +105,6 @@ def test_bench_ik_runs_small(capsys):
 
 
 def test_bench_plan_runs_small(capsys):
-    assert main(["bench", "plan", "--repeats", "1", "--dt", "0.05"]) == 0
+    assert main(["bench", "plan", "--repeats", "1", "--dt", "0.02"]) == 0
     out = capsys.readouterr().out
-    assert "longarm  path + IK + dq/ddq + report" in out and "241 samples" in out
+    assert "longarm  path + IK + dq/ddq + report" in out and "601 samples" in out

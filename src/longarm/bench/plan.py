@@ -135,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         return 0
     rtb_job(robot, arm, min(n, 50), tr.q[0])  # warm
-    t_rtb, (q_rtb, err, over, failures) = _best(
+    t_rtb, (_, err, _, failures) = _best(
         lambda: rtb_job(robot, arm, n, tr.q[0]), args.rtb_repeats
     )
     print(
