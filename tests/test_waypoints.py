@@ -11,7 +11,7 @@ import longarm
 from longarm import WaypointError, WaypointsFile, load_waypoints, paper_waypoints, save_waypoints
 
 ROOT = Path(__file__).resolve().parents[1]
-EXAMPLE = ROOT / "examples" / "paper_waypoints.yaml"
+EXAMPLE = ROOT / "robots" / "long_arm" / "paper_waypoints.yaml"
 #: A normalised quaternion is unit to rounding.
 UNIT_TOL = 1e-15
 

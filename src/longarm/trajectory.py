@@ -46,6 +46,10 @@ FREE_JOINTS = (0, 2, 3, 4, 5, 6)
 #: Joint speed above which a step between samples counts as a jump, not motion [rad/s]: with
 #: coarse sampling the allowed step grows with dt (from ik_path's 0.2 rad, up to 1 rad).
 MAX_JOINT_RATE = 100.0
+#: Approaches closer than these count as close to a singularity, and the joints that spin up
+#: there are named: angle to the singular configuration [rad], wrist centre to the axis [m].
+CLOSE_RAD = 0.1
+CLOSE_M = 0.5
 #: Smallest singular value of the 6x6 Jacobian below which the report calls it near-singular.
 #: J mixes [m/rad] and [1] entries; for a 15 m arm its largest singular values are ~10 m/rad.
 SIGMA_MIN_WARN = 0.05
@@ -103,7 +107,8 @@ class SingularApproach:
         distance: how close it comes (angle [rad] for wrist and elbow, [m] for the shoulder).
         t: when [s].
         spinning_joints: 1-based joints whose speed spikes there (see :data:`SPIN_UP_FACTOR`),
-            with their peak speed [rad/s] in that window.
+            with their peak speed [rad/s] in that window; empty unless the approach is closer
+            than :data:`CLOSE_RAD` (wrist, elbow) or :data:`CLOSE_M` (shoulder).
     """
 
     kind: str
@@ -365,23 +370,21 @@ def _singular_approaches(arm: LongArm, t, q, dq, p_wrist) -> tuple[SingularAppro
     speed = np.abs(dq)
     median = np.median(speed, axis=0)
     out = []
-    for kind, joint in (("wrist", 5), ("elbow", 3)):
-        theta = q[:, joint] + off[joint]
-        dist = np.abs(
-            np.arcsin(np.clip(np.abs(np.sin(theta)), 0.0, 1.0))
-        )  # angle to the singular set
-        k = int(np.argmin(dist))
-        out.append(
-            SingularApproach(
-                kind, float(dist[k]), float(t[k]), _spinning(speed, median, k, vel_lim)
-            )
-        )
     r = np.hypot(p_wrist[:, 0], p_wrist[:, 1])
-    k = int(np.argmin(r))
-    out.append(
-        SingularApproach("shoulder", float(r[k]), float(t[k]), _spinning(speed, median, k, vel_lim))
-    )
+    for kind, dist, close in (
+        ("wrist", _angle_to_singular(q[:, 5] + off[5]), CLOSE_RAD),
+        ("elbow", _angle_to_singular(q[:, 3] + off[3]), CLOSE_RAD),
+        ("shoulder", r, CLOSE_M),
+    ):
+        k = int(np.argmin(dist))
+        spinning = _spinning(speed, median, k, vel_lim) if dist[k] < close else ()
+        out.append(SingularApproach(kind, float(dist[k]), float(t[k]), spinning))
     return tuple(out)
+
+
+def _angle_to_singular(theta: np.ndarray) -> np.ndarray:
+    """Angle from theta to the nearest multiple of pi (where sin(theta) = 0) [rad]."""
+    return np.arcsin(np.clip(np.abs(np.sin(theta)), 0.0, 1.0))
 
 
 def joint_trajectory(

@@ -1,7 +1,7 @@
 # The paper's example (Tyapin & Hovland, Eq. 7): three tool targets, T_end = 12 s, dt = 1 ms.
 # Positions are the tool centre point in world axes [m]; quat_wxyz is the tool orientation in
 # the world frame, scalar first (0.7071067811865476 = sqrt(1/2)).
-#   longarm.load_waypoints("examples/paper_waypoints.yaml").to_path().sample()
+#   longarm plan robots/long_arm/paper_waypoints.yaml   (the same as plain `longarm plan`)
 duration: 12.0
 dt: 0.001
 through: false            # the paper's approximating spline (true: pass through every target)
