@@ -22,10 +22,16 @@ def test_ci_runs_the_readme_test_command():
 
 def test_main_command_installs_and_runs_longarm():
     main_command = _blocks("sh")[0].strip()
-    assert "pip install" in main_command and ".venv/bin/longarm " in main_command
+    assert "pip install" in main_command and main_command.endswith(".venv/bin/longarm plan")
 
 
 def test_quick_start_runs(capsys):
     code = _blocks("python")[0]
     exec(compile(code, "README.md quick start", "exec"), {})
-    assert "5.3" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "5.3" in out and "NEAR-SINGULAR" in out
+
+
+def test_readme_figures_exist():
+    for name in re.findall(r"\]\((notebooks/figures/[^)]+)\)", README):
+        assert (ROOT / name).is_file(), name
