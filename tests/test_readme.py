@@ -33,5 +33,7 @@ def test_quick_start_runs(capsys):
 
 
 def test_readme_figures_exist():
-    for name in re.findall(r"\]\((notebooks/figures/[^)]+)\)", README):
+    names = re.findall(r"\]\((notebooks/figures/[^)]+)\)", README)
+    assert len(names) >= 2, "the README shows Fig. 3 and Fig. 8"
+    for name in names:
         assert (ROOT / name).is_file(), name
