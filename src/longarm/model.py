@@ -23,6 +23,7 @@ from longarm._checks import as_batch, as_finite_array
 from longarm._soa import SoAChain, chunk_frames, chunk_jacobian, chunk_jacobian_dot
 from longarm.errors import InputError, RobotDataError
 from longarm.robot_data import RobotData, load_robot_data
+from longarm.rotations import matrix_angle_between
 from longarm.urdf import urdf_text
 
 __all__ = [
@@ -31,7 +32,6 @@ __all__ = [
     "BatchKinematics",
     "LongArm",
     "pose_error",
-    "rotation_angle_between",
 ]
 
 #: Name of the TCP frame in the URDF / Pinocchio model.
@@ -44,24 +44,6 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _PINOCCHIO_BATCH_MAX = 16
 
 
-def rotation_angle_between(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
-    """Angle of the rotation ``R_a^T R_b`` [rad], accurate near 0 and near pi.
-
-    Args:
-        R_a, R_b: rotations (..., 3, 3), broadcast against each other.
-    """
-    R = np.swapaxes(R_a, -1, -2) @ R_b
-    s = 0.5 * np.linalg.norm(
-        np.stack(
-            [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]],
-            -1,
-        ),
-        axis=-1,
-    )
-    c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
-    return np.arctan2(s, c)
-
-
 def pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Distance between poses: position error [m] and rotation angle [rad], shape (...,).
 
@@ -69,7 +51,7 @@ def pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[np.ndarray, np.ndarray
         T_a, T_b: homogeneous transforms (..., 4, 4).
     """
     dp = np.linalg.norm(T_a[..., :3, 3] - T_b[..., :3, 3], axis=-1)
-    return dp, rotation_angle_between(T_a[..., :3, :3], T_b[..., :3, :3])
+    return dp, matrix_angle_between(T_a[..., :3, :3], T_b[..., :3, :3])
 
 
 class BatchKinematics:

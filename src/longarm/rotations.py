@@ -33,6 +33,7 @@ __all__ = [
     "left_jacobian_so3",
     "left_jacobian_so3_inv",
     "log_so3",
+    "matrix_angle_between",
     "matrix_to_quat_wxyz",
     "quat_wxyz_conjugate",
     "quat_wxyz_multiply",
@@ -185,6 +186,24 @@ def rotation_angle_between(a_wxyz: Any, b_wxyz: Any, *, tol: float = UNIT_QUAT_T
     d = np.abs(np.sum(a * b, axis=-1))
     rel = _qmul(_qconj(a), b)
     return 2.0 * np.arctan2(np.linalg.norm(rel[..., 1:], axis=-1), d)
+
+
+def matrix_angle_between(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
+    """Angle of the rotation ``R_a^T R_b`` [rad], accurate near 0 and near pi.
+
+    Args:
+        R_a, R_b: rotations (..., 3, 3), broadcast against each other.
+    """
+    R = np.swapaxes(R_a, -1, -2) @ R_b
+    s = 0.5 * np.linalg.norm(
+        np.stack(
+            [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]],
+            -1,
+        ),
+        axis=-1,
+    )
+    c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
+    return np.arctan2(s, c)
 
 
 def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
