@@ -135,9 +135,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         return 0
     rtb_job(robot, arm, min(n, 50), tr.q[0])  # warm
-    t_rtb, (_, err, _, failures) = _best(
-        lambda: rtb_job(robot, arm, n, tr.q[0]), args.rtb_repeats
-    )
+    t_rtb, (_, err, _, failures) = _best(lambda: rtb_job(robot, arm, n, tr.q[0]), args.rtb_repeats)
     print(
         f"  rtb      ctraj + ik_LM + gradient   : {t_rtb * 1e3:9.1f} ms   (TCP error {err:.1e} m, "
         f"{failures} ik_LM failures; note: ctraj is a different, C0 path)"
