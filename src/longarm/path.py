@@ -110,6 +110,15 @@ class PathSamples:
         """(N, 3, 3) tool orientation matrices; column 2 is the tool z axis in world axes."""
         return _quat_to_matrix(self.quat_wxyz)
 
+    @property
+    def T_world_tool(self) -> np.ndarray:
+        """(N, 4, 4) tool poses in the world [m] (what the IK takes)."""
+        T = np.zeros((len(self), 4, 4))
+        T[:, :3, :3] = self.R_world_tool
+        T[:, :3, 3] = self.position
+        T[:, 3, 3] = 1.0
+        return T
+
 
 # ---------------------------------------------------------------------------------------------
 # Orientation: the paper's angle/axis method

@@ -37,7 +37,6 @@ __all__ = [
     "SingularApproach",
     "TrajectoryReport",
     "joint_trajectory",
-    "poses_from_samples",
     "time_scale_factor",
 ]
 
@@ -276,15 +275,6 @@ def _sigma_min_search(J: np.ndarray, J_inv: np.ndarray) -> tuple[int, float, np.
     return int(cand[k]), float(sig[k]), cand[sig < SIGMA_MIN_WARN]
 
 
-def poses_from_samples(samples: PathSamples) -> np.ndarray:
-    """``T_world_tool`` (N, 4, 4) of a sampled tool path."""
-    T = np.zeros((len(samples), 4, 4))
-    T[:, :3, :3] = samples.R_world_tool
-    T[:, :3, 3] = samples.position
-    T[:, 3, 3] = 1.0
-    return T
-
-
 def time_scale_factor(peak_dq, peak_ddq, peak_dddq, vel_lim, acc_lim, jerk_lim) -> float:
     """Uniform duration factor meeting every limit, in closed form.
 
@@ -415,7 +405,7 @@ def joint_trajectory(
             value=t,
             field="samples.t",
         )
-    T = poses_from_samples(samples)
+    T = samples.T_world_tool
     if max_step is None:  # a jump guard that follows the sampling: see MAX_JOINT_RATE
         max_step = max(DEFAULT_MAX_STEP, min(1.0, MAX_JOINT_RATE * float(np.max(np.diff(t)))))
     path = arm.ik_path_result(T, q2, q_start, max_step=max_step)

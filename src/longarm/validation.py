@@ -343,9 +343,10 @@ def ik_round_trip(
             away = np.minimum(np.abs(np.cos(q[:, 5])), np.abs(np.cos(q[:, 3]))) > 1e-4
             missed += int(np.count_nonzero((gen > 1e-8) & away))
             bar.update(m)
-    from longarm.bench.ik import paper_path_poses
+    from longarm.path import BSplinePath
+    from longarm.waypoints import paper_waypoints
 
-    T_path = paper_path_poses()
+    T_path = BSplinePath(paper_waypoints(), duration=12.0).sample(dt=1e-3).T_world_tool
     with Progress("IK: paper path", 1, enabled=progress) as bar:
         result = arm.ik(T_path, 0.0)
         account(T_path, result)

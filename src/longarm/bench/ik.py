@@ -52,12 +52,7 @@ def paper_path_poses(dt: float = 1e-3) -> np.ndarray:
     """The paper's path (Eq. 7 targets, 12 s, quartic, axis-angle) as poses (N, 4, 4)."""
     from longarm.path import BSplinePath, paper_waypoints
 
-    s = BSplinePath(paper_waypoints(), duration=12.0).sample(dt=dt)
-    T = np.zeros((len(s), 4, 4))
-    T[:, :3, :3] = s.R_world_tool
-    T[:, :3, 3] = s.position
-    T[:, 3, 3] = 1.0
-    return T
+    return BSplinePath(paper_waypoints(), duration=12.0).sample(dt=dt).T_world_tool
 
 
 def _best(f: Callable[[], object], repeats: int) -> tuple[float, object]:

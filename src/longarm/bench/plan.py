@@ -122,7 +122,7 @@ def main(argv: list[str] | None = None) -> int:
     longarm_job(arm, args.dt)  # warm
     t_la, tr = _best(lambda: longarm_job(arm, args.dt), args.repeats)
     n = tr.t.shape[0]
-    dp, _ = pose_error(arm.fk(tr.q), _poses(tr))
+    dp, _ = pose_error(arm.fk(tr.q), tr.samples.T_world_tool)
     print(f"Plan benchmark: the paper's pipeline, {n} samples, warm, best of {args.repeats}")
     print(
         f"  longarm  path + IK + dq/ddq + report : {t_la * 1e3:9.1f} ms   (TCP error {dp.max():.1e} m)"
@@ -143,8 +143,3 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  ratio (rtb / longarm): {t_rtb / t_la:.1f}x")
     return 0
 
-
-def _poses(tr) -> np.ndarray:
-    from longarm.trajectory import poses_from_samples
-
-    return poses_from_samples(tr.samples)
