@@ -62,6 +62,7 @@ SHOULDER_TOL_M = 1e-6
 _WRIST_LOCK_SIN = 1e-13
 _SHOULDER_LOCK_M = 1e-13
 _TWO_PI = 2.0 * np.pi
+_TINY = 1e-300  # divides by max(x, _TINY) where x = 0 is possible but the quotient then unused
 #: Poses per chunk of the batch kernel (keeps its temporaries in cache).
 _CHUNK = 4096
 #: q2 matches one of the robot's joint-2 angles to this [rad].
@@ -337,6 +338,8 @@ class PieperIK:
             c1f = np.where(locked, np.cos(th1f), pA[:, 0] / r)
             s1f = np.where(locked, np.sin(th1f), pA[:, 1] / r)
         shoulder_flag = np.where(r < SHOULDER_TOL_M, np.uint8(Singularity.SHOULDER), np.uint8(0))
+        a_ref = ref[:, 4] + self.offsets[4]
+        ref5 = (a_ref, np.cos(a_ref), np.sin(a_ref))
         for shoulder in (0, 1):
             sgn = 1.0 - 2.0 * shoulder
             sh = _shoulder(
@@ -350,12 +353,12 @@ class PieperIK:
                 pA[:, 1],
                 pA[:, 2],
             )
-            ok, exc, is_far, s4 = sh[-4:]
+            s4, (ok, exc, is_far) = sh[7], sh[-3:]
             elbow_flag = shoulder_flag | np.where(
                 s4 < SINGULAR_SIN_TOL, np.uint8(Singularity.ELBOW), np.uint8(0)
             )
             for elbow in (0, 1):
-                q_a, q_b, sb = _elbow_wrist(_NP, self, q2, shoulder, elbow, ref[:, 4], sh, rot)
+                q_a, q_b, sb = _elbow_wrist(_NP, self, q2, shoulder, elbow, ref5, sh, rot)
                 k = 4 * shoulder + 2 * elbow
                 for j in range(7):
                     qj[j, k] = q_a[j]
@@ -390,14 +393,16 @@ def _closed_form_single_impl(ik: PieperIK, T: np.ndarray, q2: float, ref: np.nda
     else:
         th1f, c1f, s1f = math.atan2(py, px), px / r, py / r
     shoulder_flag = Singularity.SHOULDER if r < SHOULDER_TOL_M else 0
+    a_ref = float(ref[4]) + ik.offsets[4]
+    ref5 = (a_ref, math.cos(a_ref), math.sin(a_ref))
     rows, valid, reason, sing, excess = [], [], [], [], []
     nan7 = [math.nan] * 7
     for shoulder in (0, 1):
         sgn = 1.0 - 2.0 * shoulder
         sh = _shoulder(_MATH, ik, q2, th1f + shoulder * math.pi, sgn * c1f, sgn * s1f, px, py, pz)
-        ok, exc, is_far, s4 = sh[-4:]
+        s4, (ok, exc, is_far) = sh[7], sh[-3:]
         for elbow in (0, 1):
-            q_a, q_b, sb = _elbow_wrist(_MATH, ik, q2, shoulder, elbow, float(ref[4]), sh, rot)
+            q_a, q_b, sb = _elbow_wrist(_MATH, ik, q2, shoulder, elbow, ref5, sh, rot)
             flags = shoulder_flag | (Singularity.ELBOW if s4 < SINGULAR_SIN_TOL else 0)
             flags |= Singularity.WRIST if sb < SINGULAR_SIN_TOL else 0
             rows += [q_a, q_b] if ok else [nan7, nan7]
@@ -458,8 +463,9 @@ def _shoulder(xp, ik: PieperIK, q2, th1, c1, s1, px, py, pz):
     """Shoulder-level quantities of one shoulder branch, elementwise (numpy or floats).
 
     ``th1`` is theta1 of the branch, ``c1, s1`` its cosine and sine; ``p*`` the wrist centre
-    [m]. Returns (th1, c1, s1, dx, dy, psi, s4, c4, reachable, reach excess [m],
-    beyond-the-stretched-arm, sin(elbow)).
+    [m]. Returns (th1, c1, s1, psi, cos psi, sin psi, |theta4|, s4, c4, reachable,
+    reach excess [m], beyond-the-stretched-arm), with psi the direction from joint 3 to A in
+    the arm's plane and s4, c4 the sine and cosine of the elbow angle.
     """
     L2, L3, L4 = ik.L2, ik.L3, ik.L4
     X = px * c1 + py * s1  # in-plane coordinates of A (x1 axis; y1 = -world z)
@@ -481,38 +487,61 @@ def _shoulder(xp, ik: PieperIK, q2, th1, c1, s1, px, py, pz):
     )
     s4 = xp.sqrt(heron) / (2.0 * L3 * L4)
     c4 = xp.clip((D * D - L3 * L3 - L4 * L4) / (2.0 * L3 * L4), -1.0, 1.0)
-    psi = xp.atan2(dy, dx)
-    return th1, c1, s1, psi, s4, c4, ok, excess, far > 0, s4
+    h4 = xp.hypot(s4, c4)  # 1 but for rounding and the clip at the edge of reach
+    Ds = xp.maximum(D, _TINY)
+    return (
+        th1,
+        c1,
+        s1,
+        xp.atan2(dy, dx),
+        dx / Ds,
+        dy / Ds,
+        xp.atan2(s4, c4),
+        s4 / h4,
+        c4 / h4,
+        ok,
+        excess,
+        far > 0,
+    )
 
 
-def _elbow_wrist(xp, ik: PieperIK, q2, shoulder, elbow, q5_ref, sh, rot):
+def _elbow_wrist(xp, ik: PieperIK, q2, shoulder, elbow, ref5, sh, rot):
     """One elbow branch of a shoulder branch and both wrist solutions, elementwise.
 
     Runs unchanged on numpy arrays (vectorised over poses) and on Python floats (one pose), so
     the batch and the single-pose paths are the same code. ``sh`` is :func:`_shoulder`'s
-    output, ``rot`` the entries (r00, r02, r10, r12, r20, r22) of R_world_tool. Returns
-    (q noflip (7 items), q flip (7 items), sin(theta6)).
+    output, ``ref5`` the reference theta5 with its cosine and sine (used where the wrist is
+    numerically singular), ``rot`` the entries (r00, r02, r10, r12, r20, r22) of
+    R_world_tool. Returns (q noflip (7 items), q flip (7 items), sin(theta6)).
+
+    Few transcendental functions: the cosine and sine of phi = theta2 + theta3 + theta4 come
+    from products of unit complex numbers, those of theta5 from the wrist matrix itself.
     """
     off, L3, L4 = ik.offsets, ik.L3, ik.L4
-    th1, c1, s1, psi, s4, c4 = sh[:6]
+    th1, c1, s1, psi, cpsi, spsi, th4_abs, s4, c4 = sh[:9]
     r00, r02, r10, r12, r20, r22 = rot
     sign = (1.0 if shoulder == 0 else -1.0) * (1.0 if elbow == 0 else -1.0)  # up: theta4 * X > 0
-    th4 = sign * xp.atan2(s4, c4)
-    th2 = q2 + off[1]
-    phi3 = psi - xp.atan2(sign * L4 * s4, L3 + L4 * c4)  # absolute angle of link 3
-    th3 = phi3 - th2
-    phi = phi3 + th4  # theta2 + theta3 + theta4
+    th4 = sign * th4_abs
+    bx, by = L3 + L4 * c4, sign * L4 * s4  # beta: the angle at joint 3 between link 3 and A
+    phi3 = psi - xp.atan2(by, bx)  # absolute angle of link 3
+    th3 = phi3 - (q2 + off[1])
+    # e^{i phi} = e^{i psi} e^{-i beta} e^{i theta4}, phi = theta2 + theta3 + theta4
+    hb = xp.hypot(bx, by)
+    ux, uy = (cpsi * bx + spsi * by) / hb, (spsi * bx - cpsi * by) / hb
+    cp, sp = ux * c4 - uy * sign * s4, uy * c4 + ux * sign * s4
     # W = R_4_tool = Rz(-phi) Rx(pi/2) Rz(-theta1) R_world_tool = Rz(t5) Ry(t6) Rz(t7)
     m00, m02 = c1 * r00 + s1 * r10, c1 * r02 + s1 * r12
     m10, m12 = c1 * r10 - s1 * r00, c1 * r12 - s1 * r02
-    cp, sp = xp.cos(phi), xp.sin(phi)
     w02, w12, w22 = cp * m02 - sp * r22, -sp * m02 - cp * r22, m12
     w00, w10, w20 = cp * m00 - sp * r20, -sp * m00 - cp * r20, m10
     sb = xp.hypot(w02, w12)
     b = xp.atan2(sb, w22)
-    a = xp.where(sb < _WRIST_LOCK_SIN, q5_ref + off[4], xp.atan2(w12, w02))
+    locked = sb < _WRIST_LOCK_SIN
+    a_ref, ca_ref, sa_ref = ref5
+    sbs = xp.maximum(sb, _TINY)
+    a = xp.where(locked, a_ref, xp.atan2(w12, w02))
+    ca, sa = xp.where(locked, ca_ref, w02 / sbs), xp.where(locked, sa_ref, w12 / sbs)
     # theta7 from the residual rotation Ry(-b) Rz(-a) W: exact pose even when sin(b) is tiny
-    ca, sa = xp.cos(a), xp.sin(a)
     c = xp.atan2(ca * w10 - sa * w00, w22 * (ca * w00 + sa * w10) - sb * w20)
     q_a = (th1 - off[0], q2, th3 - off[2], th4 - off[3], a - off[4], b - off[5], c - off[6])
     q_b = (q_a[0], q2, q_a[2], q_a[3], a + (math.pi - off[4]), -b - off[5], c + (math.pi - off[6]))
