@@ -129,10 +129,11 @@ def _flag_names(bits: int) -> str:
     return " ".join(f.name.lower() + "-singular" for f in Singularity if f and bits & f)
 
 
-def _cmd_plan(args: argparse.Namespace) -> int:
+def _planned(args: argparse.Namespace):
+    """Load the robot and the waypoints, and plan (shared by ``plan`` and ``view``)."""
     from longarm._progress import Progress
     from longarm.model import LongArm
-    from longarm.plan import plan, settings_from, write_outputs
+    from longarm.plan import plan, settings_from
     from longarm.waypoints import load_waypoints
 
     wf = load_waypoints(args.waypoints) if args.waypoints is not None else None
@@ -146,13 +147,22 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         degree=args.degree,
         fit_limits=args.fit_limits or None,
     )
-    source = args.waypoints if args.waypoints is not None else "the paper's example (Eq. 7)"
-    progress = not args.quiet
-    with Progress("planning", 2, enabled=progress) as bar:
+    with Progress("planning", 2, enabled=not args.quiet) as bar:
         arm = LongArm.load(args.robot)
         bar.update()
         result = plan(waypoints, settings, arm=arm)
         bar.update()
+    return arm, result
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from longarm._progress import Progress
+    from longarm.plan import write_outputs
+
+    arm, result = _planned(args)
+    waypoints = result.waypoints
+    source = args.waypoints if args.waypoints is not None else "the paper's example (Eq. 7)"
+    progress = not args.quiet
     s = result.settings
     print(
         f"Planned {source}: {len(waypoints)} waypoints, {s.duration:g} s at dt = {s.dt:g} s, degree {s.degree}, "
@@ -173,11 +183,30 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
 
 def _export_html(arm, result, path: Path) -> Path:
-    try:
-        from longarm.viewer import export_html
-    except ImportError as exc:  # pragma: no cover - the viewer ships with longarm
-        raise LongArmError(f"the HTML export needs the viewer: {exc}", value=str(path)) from None
-    return export_html(arm, result, path)
+    from longarm.viewer import export_html
+
+    tr = result.trajectory
+    return export_html(
+        path, arm, tr.t, tr.q, tcp_path=tr.samples.position, targets=result.waypoints
+    )
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from longarm.viewer import run_viewer
+
+    arm, result = _planned(args)
+    tr = result.trajectory
+    print(tr.report.format())
+    return run_viewer(
+        arm,
+        tr.t,
+        tr.q,
+        tcp_path=tr.samples.position,
+        targets=result.waypoints,
+        fps=args.fps,
+        open_browser=args.open,
+        http_port=args.port,
+    )
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -248,40 +277,12 @@ def _parser() -> argparse.ArgumentParser:
         "trajectory.npz, summary.json and the paper's Figs. 3-10 into --out. Options override the "
         "waypoints file, which overrides the paper's settings.",
     )
-    p.add_argument(
-        "waypoints",
-        nargs="?",
-        type=Path,
-        default=None,
-        help="waypoints YAML file (default: the paper's Eq. 7)",
-    )
-    _add_robot_arg(p)
+    _add_plan_options(p)
     p.add_argument(
         "--out",
         type=Path,
         default=Path("longarm-out"),
         help="output folder (default ./longarm-out)",
-    )
-    p.add_argument("--duration", type=_positive_float, default=None, help="T_end [s] (paper: 12)")
-    p.add_argument(
-        "--dt", type=_positive_float, default=None, help="sampling step [s] (paper: 0.001)"
-    )
-    p.add_argument("--q2", type=float, default=None, help="locked joint-2 angle [rad] (default 0)")
-    p.add_argument(
-        "--through",
-        action=argparse.BooleanOptionalAction,
-        default=None,
-        help="pass through every target (default: the paper's approximating spline)",
-    )
-    p.add_argument(
-        "--orientation",
-        choices=("axis-angle", "so3"),
-        default=None,
-        help="orientation method (paper: axis-angle)",
-    )
-    p.add_argument("--degree", type=int, default=None, help="B-spline degree (paper: 4)")
-    p.add_argument(
-        "--fit-limits", action="store_true", help="stretch the duration to meet every joint limit"
     )
     p.add_argument("--no-plots", action="store_true", help="do not write the figures")
     p.add_argument(
@@ -292,6 +293,24 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=_cmd_plan)
+
+    p = sub.add_parser(
+        "view",
+        help="plan (default: the paper's example) and play it in the meshcat viewer on 127.0.0.1",
+        description="Plans like `longarm plan` and plays the joint trajectory as a meshcat animation "
+        "(scrub-able, looping), with the TCP path, the targets and the tool frame. The server "
+        "listens on 127.0.0.1 only; Ctrl-C stops it and every process it started.",
+    )
+    _add_plan_options(p)
+    p.add_argument(
+        "--port", type=int, default=0, help="HTTP port on 127.0.0.1 (default: a free one)"
+    )
+    p.add_argument(
+        "--fps", type=_positive_float, default=50.0, help="animation frames per second (default 50)"
+    )
+    p.add_argument("--open", action="store_true", help="open the page in the default web browser")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.set_defaults(func=_cmd_view)
 
     p = sub.add_parser("ik", help="all eight analytic IK branches for one tool pose")
     _add_robot_arg(p)
@@ -326,6 +345,39 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_bench)
 
     return parser
+
+
+def _add_plan_options(p: argparse.ArgumentParser) -> None:
+    """The planning options shared by ``plan`` and ``view``."""
+    p.add_argument(
+        "waypoints",
+        nargs="?",
+        type=Path,
+        default=None,
+        help="waypoints YAML file (default: the paper's Eq. 7)",
+    )
+    _add_robot_arg(p)
+    p.add_argument("--duration", type=_positive_float, default=None, help="T_end [s] (paper: 12)")
+    p.add_argument(
+        "--dt", type=_positive_float, default=None, help="sampling step [s] (paper: 0.001)"
+    )
+    p.add_argument("--q2", type=float, default=None, help="locked joint-2 angle [rad] (default 0)")
+    p.add_argument(
+        "--through",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="pass through every target (default: the paper's approximating spline)",
+    )
+    p.add_argument(
+        "--orientation",
+        choices=("axis-angle", "so3"),
+        default=None,
+        help="orientation method (paper: axis-angle)",
+    )
+    p.add_argument("--degree", type=int, default=None, help="B-spline degree (paper: 4)")
+    p.add_argument(
+        "--fit-limits", action="store_true", help="stretch the duration to meet every joint limit"
+    )
 
 
 def _positive_float(text: str) -> float:

@@ -17,6 +17,7 @@ __all__ = [
     "InputError",
     "JointLimitError",
     "LongArmError",
+    "MeshcatServerError",
     "PathContinuityError",
     "RobotDataError",
     "SingularityError",
@@ -107,3 +108,7 @@ class PathContinuityError(LongArmError, RuntimeError):
 
 class SingularityError(LongArmError, ValueError):
     """The Jacobian is singular (or too ill-conditioned) where it must be inverted."""
+
+
+class MeshcatServerError(LongArmError, RuntimeError):
+    """The meshcat server could not be started, or stopped answering."""

@@ -142,4 +142,3 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(f"  ratio (rtb / longarm): {t_rtb / t_la:.1f}x")
     return 0
-
