@@ -108,3 +108,11 @@ def test_bench_plan_runs_small(capsys):
     assert main(["bench", "plan", "--repeats", "1", "--dt", "0.02"]) == 0
     out = capsys.readouterr().out
     assert "longarm  path + IK + dq/ddq + report" in out and "601 samples" in out
+
+
+def test_vibration_command_forwards_its_options(capsys):
+    args = ["vibration", "--profiles", "lspb", "quartic", "--settle", "2", "--no-plots"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "quartic B-spline (paper)" in out and "linear + parabolic blends" in out
+    assert "cubic B-spline " not in out

@@ -38,6 +38,7 @@ def test_builtin_robot_matches_reading_md_table():
         == (7,)
     )
     assert sum(b.mass for b in data.links) > 5000.0  # a long arm weighs tonnes
+    assert [b.wall for b in data.links[1:4]] == [0.020, 0.016, 0.012]
 
 
 def test_dh_chain_home_positions():

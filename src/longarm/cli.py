@@ -209,6 +209,12 @@ def _cmd_view(args: argparse.Namespace) -> int:
     )
 
 
+def _cmd_vibration(args: argparse.Namespace) -> int:
+    from longarm.vibration import main as vibration_main
+
+    return int(vibration_main(list(args.passthrough)))
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     if args.name not in _BENCHES:
         known = ", ".join(sorted(_BENCHES))
@@ -334,6 +340,17 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_ik)
 
     p = sub.add_parser(
+        "vibration",
+        help="flexible-arm simulation: does a smoother profile excite less vibration?",
+        description="Simulates a flexible model of the arm following the same path timed with "
+        "profiles of different smoothness (LSPB, cubic, quartic, quintic, through-targets) and "
+        "prints TCP deviation, residual vibration, settling time and peak torques. "
+        "Options: see `longarm vibration --help`.",
+        add_help=False,
+    )
+    p.set_defaults(func=_cmd_vibration)
+
+    p = sub.add_parser(
         "bench",
         help="side-by-side benchmarks against peer libraries",
         description="Benchmarks: " + "; ".join(f"{k}: {v}" for k, v in _BENCHES.items()),
@@ -403,7 +420,11 @@ def _positive_int(text: str) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``longarm`` console script. Returns the exit status."""
     parser = _parser()
-    args = parser.parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["vibration"]:  # its own options, parsed by longarm.vibration.main
+        args = argparse.Namespace(func=_cmd_vibration, passthrough=argv[1:])
+    else:
+        args = parser.parse_args(argv)
     try:
         return int(args.func(args))
     except LongArmError as exc:

@@ -95,6 +95,8 @@ class LinkBody:
         mass: [kg].
         width, height, radius: section sizes [m] (0 where the shape has none).
         housing_radius, housing_length: the joint housing drawn on this link's joint axis [m].
+        wall: wall thickness of a hollow box section [m] (0 when not given; the flexible model
+            of :mod:`longarm.flexible` needs it for the bending stiffness).
     """
 
     name: str
@@ -105,6 +107,7 @@ class LinkBody:
     radius: float
     housing_radius: float
     housing_length: float
+    wall: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -425,6 +428,15 @@ class _Parser:
                 k: self.length(self.get(b, k, f"{f}.{k}"), f"{f}.{k}", positive=True)
                 for k in _SHAPES[shape]
             }
+            wall = 0.0
+            if "wall" in b:
+                wall = self.length(b["wall"], f"{f}.wall", positive=True)
+                if shape != "box" or 2 * wall >= min(sizes["width"], sizes["height"]):
+                    raise self.fail(
+                        f"{f}.wall",
+                        f"expected the wall of a box section, thinner than half its width and height, got {wall!r}",
+                        b["wall"],
+                    )
             out.append(
                 LinkBody(
                     name=name,
@@ -443,6 +455,7 @@ class _Parser:
                         f"{f}.housing_length",
                         positive=True,
                     ),
+                    wall=wall,
                 )
             )
         return tuple(out)
