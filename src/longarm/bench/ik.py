@@ -20,12 +20,12 @@ from __future__ import annotations
 
 import argparse
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
+from longarm.bench import best_of
 from longarm.model import LongArm, pose_error
 
 __all__ = ["BenchRow", "main", "paper_path_poses"]
@@ -55,15 +55,6 @@ def paper_path_poses(dt: float = 1e-3) -> np.ndarray:
     return BSplinePath(paper_waypoints(), duration=12.0).sample(dt=dt).T_world_tool
 
 
-def _best(f: Callable[[], object], repeats: int) -> tuple[float, object]:
-    best, out = np.inf, None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = f()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
-
-
 def _errors(arm: LongArm, q: np.ndarray, T: np.ndarray) -> tuple[float, float]:
     if q.shape[0] == 0:
         return np.nan, np.nan
@@ -74,7 +65,7 @@ def _errors(arm: LongArm, q: np.ndarray, T: np.ndarray) -> tuple[float, float]:
 def _bench_longarm(arm: LongArm, T: np.ndarray, repeats: int) -> list[BenchRow]:
     rows = []
     for residual in (False, True):
-        t, res = _best(lambda residual=residual: arm.ik(T, 0.0, residual=residual), repeats)
+        t, res = best_of(lambda residual=residual: arm.ik(T, 0.0, residual=residual), repeats)
         valid = res.valid
         e_m, e_r = _errors(
             arm, res.q[valid], np.broadcast_to(T[:, None], (*valid.shape, 4, 4))[valid]
@@ -92,7 +83,7 @@ def _bench_eaik(arm: LongArm, T: np.ndarray, repeats: int, threads: int) -> Benc
     dh = arm.robot_data.dh_array
     offset = dh[:, 0]
     robot = DhRobot(dh[:, 3], dh[:, 2], dh[:, 1], fixed_axes=[(1, 0.0 + offset[1])])
-    t, sols = _best(lambda: robot.IK_batched(T, threads), repeats)
+    t, sols = best_of(lambda: robot.IK_batched(T, threads), repeats)
     qs, Ts, n_ls = [], [], 0
     for k, s in enumerate(sols):
         exact = ~np.asarray(s.is_LS, dtype=bool)
@@ -211,8 +202,8 @@ def _bench_rtb(arm: LongArm, T: np.ndarray, q0: np.ndarray, n: int) -> BenchRow 
 def _single_pose(arm: LongArm, T: np.ndarray, repeats: int = 2000) -> list[str]:
     k = T.shape[0] // 2
     lines = []
-    t, _ = _best(lambda: arm.ik(T[k], 0.0), repeats)
-    t0, _ = _best(lambda: arm.ik(T[k], 0.0, residual=False), repeats)
+    t, _ = best_of(lambda: arm.ik(T[k], 0.0), repeats)
+    t0, _ = best_of(lambda: arm.ik(T[k], 0.0, residual=False), repeats)
     lines.append(
         f"single pose, longarm, 8 branches: {t0 * 1e6:.1f} us ({t * 1e6:.1f} us with residuals)"
     )
@@ -221,7 +212,7 @@ def _single_pose(arm: LongArm, T: np.ndarray, repeats: int = 2000) -> list[str]:
 
         dh = arm.robot_data.dh_array
         robot = DhRobot(dh[:, 3], dh[:, 2], dh[:, 1], fixed_axes=[(1, 0.0 + dh[1, 0])])
-        te, _ = _best(lambda: robot.IK(T[k]), repeats)
+        te, _ = best_of(lambda: robot.IK(T[k]), repeats)
         lines.append(f"single pose, EAIK IK:                {te * 1e6:.1f} us")
     except ImportError:
         pass

@@ -16,10 +16,10 @@ Both are run once before timing (warm); times are the best of ``--repeats``.
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 
+from longarm.bench import best_of
 from longarm.model import LongArm, pose_error
 from longarm.path import BSplinePath
 from longarm.waypoints import paper_waypoints
@@ -96,15 +96,6 @@ def rtb_job(robot, arm: LongArm, n: int, q0: np.ndarray):
     return q, err, int(over), failures
 
 
-def _best(f, repeats: int) -> tuple[float, object]:
-    best, out = np.inf, None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = f()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
-
-
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark and print the comparison. Returns 0."""
     p = argparse.ArgumentParser(prog="longarm bench plan", description=__doc__.split("\n\n")[0])
@@ -120,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
         p.error("--repeats and --rtb-repeats must be at least 1")
     arm = LongArm.load()
     longarm_job(arm, args.dt)  # warm
-    t_la, tr = _best(lambda: longarm_job(arm, args.dt), args.repeats)
+    t_la, tr = best_of(lambda: longarm_job(arm, args.dt), args.repeats)
     n = tr.t.shape[0]
     dp, _ = pose_error(arm.fk(tr.q), tr.samples.T_world_tool)
     print(f"Plan benchmark: the paper's pipeline, {n} samples, warm, best of {args.repeats}")
@@ -135,7 +126,9 @@ def main(argv: list[str] | None = None) -> int:
         )
         return 0
     rtb_job(robot, arm, min(n, 50), tr.q[0])  # warm
-    t_rtb, (_, err, _, failures) = _best(lambda: rtb_job(robot, arm, n, tr.q[0]), args.rtb_repeats)
+    t_rtb, (_, err, _, failures) = best_of(
+        lambda: rtb_job(robot, arm, n, tr.q[0]), args.rtb_repeats
+    )
     print(
         f"  rtb      ctraj + ik_LM + gradient   : {t_rtb * 1e3:9.1f} ms   (TCP error {err:.1e} m, "
         f"{failures} ik_LM failures; note: ctraj is a different, C0 path)"
