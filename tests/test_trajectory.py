@@ -142,3 +142,19 @@ def test_too_few_samples(arm):
     samples = BSplinePath(paper_waypoints(), duration=12.0).at([0.0, 1.0])
     with pytest.raises(InputError, match=r"samples\.t must be at least 3 increasing times"):
         arm.joint_trajectory(samples, 0.0)
+
+
+def test_block_inverse_of_the_jacobian_matches_numpy(arm):
+    from longarm.trajectory import _wrist_block_inverse
+
+    rng = np.random.default_rng(9)
+    q = rng.uniform(-np.pi, np.pi, size=(500, 7))
+    J = arm.jacobian(q)[:, :, list(FREE_JOINTS)]
+    r = arm.fk(q)[:, :3, 2] * arm.robot_data.lengths["L_tool"]  # TCP - wrist centre
+    J_inv = _wrist_block_inverse(J, r)
+    cond = np.linalg.cond(J)
+    err = np.abs(J_inv - np.linalg.inv(J)).max(axis=(1, 2)) / np.abs(J_inv).max(axis=(1, 2))
+    assert (err < 1e-15 * cond * 100).all()
+    np.testing.assert_allclose(
+        np.einsum("nij,njk->nik", J_inv, J), np.broadcast_to(np.eye(6), J.shape), atol=1e-9
+    )

@@ -258,6 +258,50 @@ class JointTrajectory:
         return np.linalg.svd(self.jacobian, compute_uv=False)[:, -1]
 
 
+def _inv3(M: np.ndarray) -> np.ndarray:
+    """Inverses of a batch of 3x3 matrices (n, 3, 3) by the adjugate (NaN/inf where singular)."""
+    (a, b, c), (d, e, f), (g, h, i) = np.ascontiguousarray(M.transpose(1, 2, 0))
+    A, B, C = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * A + b * B + c * C
+    out = np.empty_like(M)
+    out[:, 0, 0], out[:, 1, 0], out[:, 2, 0] = A, B, C
+    out[:, 0, 1], out[:, 1, 1], out[:, 2, 1] = c * h - b * i, a * i - c * g, b * g - a * h
+    out[:, 0, 2], out[:, 1, 2], out[:, 2, 2] = b * f - c * e, c * d - a * f, a * e - b * d
+    out /= det[:, None, None]
+    return out
+
+
+def _skew(r: np.ndarray) -> np.ndarray:
+    S = np.zeros((r.shape[0], 3, 3))
+    S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -r[:, 2], r[:, 1], -r[:, 0]
+    S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = r[:, 2], -r[:, 1], r[:, 0]
+    return S
+
+
+def _wrist_block_inverse(J: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Inverse of the 6x6 TCP Jacobians (n, 6, 6) of a spherical-wrist arm, by 3x3 blocks.
+
+    The wrist axes meet at the wrist centre A, so about A the Jacobian is block lower
+    triangular: ``J = S [[Jp, 0], [Ja, Jw]]`` with ``S = [[I, -[r]x], [0, I]]``,
+    ``r = p_tcp - p_A`` (n, 3) [m], ``Jp = Jva + [r]x Ja`` the arm joints' Jacobian of point A,
+    ``Ja``, ``Jw`` the angular blocks of the arm and wrist joints. Then
+    ``J^-1 = [[Jp^-1, Jp^-1 [r]x], [-M, Jw^-1 - M [r]x]]`` with ``M = Jw^-1 Ja Jp^-1``: two
+    3x3 inverses instead of a 6x6 one (several times faster, batched, same rounding).
+    """
+    R = _skew(r)
+    # contiguous blocks: numpy's batched matmul is fast on contiguous (n, 3, 3) only
+    Ja, Jw = np.ascontiguousarray(J[:, 3:, :3]), np.ascontiguousarray(J[:, 3:, 3:])
+    Jp = J[:, :3, :3] + R @ Ja
+    Jp_inv, Jw_inv = _inv3(Jp), _inv3(Jw)
+    M = Jw_inv @ Ja @ Jp_inv
+    out = np.empty_like(J)
+    out[:, :3, :3] = Jp_inv
+    out[:, :3, 3:] = Jp_inv @ R
+    out[:, 3:, :3] = -M
+    out[:, 3:, 3:] = Jw_inv - M @ R
+    return out
+
+
 def _sigma_min_search(J: np.ndarray, J_inv: np.ndarray) -> tuple[int, float, np.ndarray]:
     """The sample of the smallest sigma_min(J), its value, and the samples below
     :data:`SIGMA_MIN_WARN`, exactly, with SVDs of only the samples that can matter.
@@ -418,10 +462,7 @@ def joint_trajectory(
     n = t.shape[0]
     dq = np.zeros((n, 7))
     with np.errstate(all="ignore"):
-        try:
-            J_inv = np.linalg.inv(J)  # one factorisation for both solves
-        except np.linalg.LinAlgError:  # exactly singular somewhere: least squares there
-            J_inv = np.linalg.pinv(J)
+        J_inv = _wrist_block_inverse(J, samples.T_world_tool[:, :3, 2] * arm.ik_solver.d7)
         dq[:, free] = np.einsum("nij,nj->ni", J_inv, twist)
         bias = np.einsum("nij,nj->ni", kin.jacobian_dot(dq), dq)
         ddq = np.zeros((n, 7))
