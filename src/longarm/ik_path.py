@@ -68,48 +68,36 @@ def _moves(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.where(np.isnan(m), np.inf, m)
 
 
-def _nearest_next(qs: np.ndarray, chunk: int = 2048) -> tuple[np.ndarray, np.ndarray]:
-    """For every slot i at sample k, the slot j at k + 1 nearest to it and the move.
+def _follow(qj: np.ndarray, i: int, k0: int, k1: int) -> tuple[np.ndarray, np.ndarray]:
+    """From slot i at samples k0-1 .. k1-2, the nearest slot at samples k0 .. k1-1 and the move.
 
-    Returns ``best[i, k]`` (8, n-1) and ``move[i, k]`` [rad] (largest single-joint move, 2 pi
-    wrapped; inf where no solution). Exact, and cheap: the four slots of the other shoulder all
-    have q1 exactly pi from this shoulder's (by construction of the IK), so they are at least
-    ``pi - m`` away when the nearest slot of the same shoulder is ``m`` away; they are only
-    examined where ``m >= pi / 2``. Joint-major and chunked: every operation is on contiguous
-    vectors.
+    ``qj`` is the IK's solutions joint-major (7, 8, n). Returns the slots (k1-k0,) and the
+    largest single-joint moves [rad] (2 pi wrapped; inf where no solution). Exact, and cheap:
+    the four slots of the other shoulder all have q1 exactly pi from this shoulder's (by
+    construction of the IK), so they are at least ``pi - m`` away when the nearest slot of the
+    same shoulder is ``m`` away; they are only examined where ``m >= pi / 2``.
     """
-    qj = np.ascontiguousarray(qs.transpose(2, 1, 0))  # (7, 8, n)
-    n = qj.shape[2] - 1
     two_pi = 2.0 * np.pi
-    base = np.arange(8) & 4  # first slot of each slot's shoulder (slot = 4 * shoulder + ...)
-    moves = np.empty((4, 8, n))  # to the 4 slots of the same shoulder
-    for c in range(4):
-        to = base + c
-        for c0 in range(0, n, chunk):
-            c1 = min(c0 + chunk, n)
-            o = moves[c, :, c0:c1]
-            d = np.empty((8, c1 - c0))
-            for j in range(qj.shape[0]):
-                np.subtract(qj[j, to, c0 + 1 : c1 + 1], qj[j, :, c0:c1], out=d)
-                np.abs(d, out=d)
-                np.minimum(d, two_pi - d, out=d)  # wrapped: the angles are in (-pi, pi]
-                if j == 0:
-                    o[...] = d
-                else:
-                    np.maximum(o, d, out=o)
+    base = i & 4  # first slot of i's shoulder (slot = 4 * shoulder + 2 * elbow + wrist)
+    a = qj[:, i, k0 - 1 : k1 - 1]  # (7, m)
+    b = qj[:, base : base + 4, k0:k1]  # (7, 4, m)
+    d = np.abs(b - a[:, None, :])
+    np.minimum(d, two_pi - d, out=d)  # wrapped: the angles are in (-pi, pi]
+    moves = d.max(axis=0)  # (4, m)
     np.nan_to_num(moves, copy=False, nan=np.inf)
     pick = np.argmin(moves, axis=0)
-    best = base[:, None] + pick
+    best = base + pick
     move = np.take_along_axis(moves, pick[None], axis=0)[0]
-    # where the nearest of the shoulder is not clearly nearest (>= pi/2), examine all 8 exactly
-    slots, ks = np.nonzero(move >= np.pi / 2)
-    if slots.size:
-        a = qj[:, slots, ks].T  # (m, 7)
-        b = qj[:, :, ks + 1].transpose(2, 1, 0)  # (m, 8, 7)
-        all_moves = _moves(a[:, None, :], b)
-        best[slots, ks] = np.argmin(all_moves, axis=1)
-        move[slots, ks] = all_moves.min(axis=1)
+    far = np.flatnonzero(move >= np.pi / 2)
+    if far.size:  # examine all 8 slots exactly there
+        all_moves = _moves(a[:, far].T[:, None, :], qj[:, :, k0 + far].transpose(2, 1, 0))
+        best[far] = np.argmin(all_moves, axis=1)
+        move[far] = all_moves.min(axis=1)
     return best, move
+
+
+#: Samples examined at a time while following one slot (bounds the work per branch switch).
+_FOLLOW_WINDOW = 4096
 
 
 def solve_path(
@@ -184,36 +172,42 @@ def solve_path(
         size = size + np.where(res.within_limits[0], 0.0, 100.0)  # prefer solutions within limits
         slot = int(np.argmin(size))
 
-    # --- for every slot, the nearest slot at the next sample, vectorised: (8 from, n-1)
-    best_next, best_move = _nearest_next(qs)
+    # --- follow the chosen slot, vectorised between the (rare) samples where it changes or
+    # where the sample is solved again (near a singularity, holding the free angle steady)
+    qj = np.ascontiguousarray(qs.transpose(2, 1, 0))  # (7, 8, n): the IK's own layout
     resolve = (flags & _RESOLVE).any(axis=1)
-
-    # --- the sequential choice: integers only, except at the (rare) samples solved again
+    resolve_at = np.flatnonzero(resolve)
     chosen = np.empty(n, dtype=np.intp)
-    chosen[0] = slot
-    override: dict[int, tuple[np.ndarray, float]] = {}  # sample -> (q, step) where solved again
-    next_l = best_next.T.tolist()
-    i = slot
-    slow_prev = False
-    resolve_l = resolve.tolist()
-    for k in range(1, n):
-        if resolve_l[k] or slow_prev:
-            # hold the free angle at its previous value: solve again with q_ref = previous
-            q_prev = override[k - 1][0] if (k - 1) in override else qs[k - 1, i]
+    step = np.zeros(n)
+    chosen[0] = i = slot
+    override: dict[int, np.ndarray] = {}  # sample -> q where solved again
+    k, slow_prev = 1, False
+    while k < n:
+        if resolve[k] or slow_prev:
+            q_prev = override[k - 1] if (k - 1) in override else qs[k - 1, i]
             cand = ik.solve(T[k], q2, q_ref=q_prev, residual=False, enforce_limits=enforce_limits).q
             m = _moves(q_prev, cand)
-            i = int(np.argmin(m))
-            override[k] = (cand[i], float(m[i]))
-            slow_prev = resolve_l[k]
-        else:
-            i = next_l[k - 1][i]
-        chosen[k] = i
+            chosen[k] = i = int(np.argmin(m))
+            override[k], step[k] = cand[i], float(m[i])
+            slow_prev = bool(resolve[k])
+            k += 1
+            continue
+        k1 = min(k + _FOLLOW_WINDOW, n)
+        nxt = np.searchsorted(resolve_at, k)
+        if nxt < resolve_at.size:
+            k1 = min(k1, int(resolve_at[nxt]))
+        best, move = _follow(qj, i, k, k1)
+        change = np.flatnonzero(best != i)
+        end = k + int(change[0]) if change.size else k1
+        chosen[k:end], step[k:end] = i, move[: end - k]
+        if end < k1:  # the nearest slot changes at sample `end`
+            chosen[end] = i = int(best[end - k])
+            step[end] = move[end - k]
+            end += 1
+        k = end
     q_sel = qs[np.arange(n), chosen]
-    step = np.zeros(n)
-    if n > 1:
-        step[1:] = best_move[chosen[:-1], np.arange(n - 1)]
-    for k, (qk, mk) in override.items():
-        q_sel[k], step[k] = qk, mk
+    for kk, qk in override.items():
+        q_sel[kk] = qk
     if q_ref0 is not None:
         step[0] = _moves(q_ref0, q_sel[0])
     too_far = np.flatnonzero(step[1:] > step_limit)
