@@ -206,6 +206,7 @@ class PieperIK:
         enforce_limits: bool = False,
         residual: bool = True,
         on_unreachable: str = "raise",
+        _checked: bool = False,
     ) -> IKResult:
         """Every branch for a pose (4, 4) or a batch (N, 4, 4); see :meth:`LongArm.ik`."""
         if on_unreachable not in ("raise", "nan"):
@@ -214,7 +215,10 @@ class PieperIK:
                 value=on_unreachable,
                 field="on_unreachable",
             )
-        T, single = as_transform(T_world_tool, "T_world_tool")
+        if _checked:  # internal: the caller has validated a batch (N, 4, 4) already
+            T, single = np.asarray(T_world_tool, dtype=np.float64), False
+        else:
+            T, single = as_transform(T_world_tool, "T_world_tool")
         q2 = self.check_q2(q2)
         n = T.shape[0]
         if q_ref is None:

@@ -133,7 +133,9 @@ def solve_path(
         raise InputError(
             f"max_step must be positive [rad], got {max_step!r}", value=max_step, field="max_step"
         )
-    res = ik.solve(T, q2, residual=False, enforce_limits=enforce_limits, on_unreachable="raise")
+    res = ik.solve(
+        T, q2, residual=False, enforce_limits=enforce_limits, on_unreachable="raise", _checked=True
+    )
     qs, n = res.q, T.shape[0]
     flags = res.singularity
 

@@ -462,7 +462,7 @@ def joint_trajectory(
     n = t.shape[0]
     dq = np.zeros((n, 7))
     with np.errstate(all="ignore"):
-        J_inv = _wrist_block_inverse(J, samples.T_world_tool[:, :3, 2] * arm.ik_solver.d7)
+        J_inv = _wrist_block_inverse(J, T[:, :3, 2] * arm.ik_solver.d7)
         dq[:, free] = np.einsum("nij,nj->ni", J_inv, twist)
         bias = np.einsum("nij,nj->ni", kin.jacobian_dot(dq), dq)
         ddq = np.zeros((n, 7))
