@@ -138,38 +138,26 @@ def _check_single_transform(T: np.ndarray, name: str, tol: float) -> None:
 
 
 def _check_rotation(R: np.ndarray, name: str, tol: float, value: Any, single: bool = False) -> None:
-    # elementwise on the columns: much faster than batched 3x3 products for large N
+    # elementwise on contiguous rows of the nine entries: much faster than batched 3x3 products
     Rb = R.reshape(-1, 3, 3)
-    c0, c1, c2 = Rb[:, :, 0], Rb[:, :, 1], Rb[:, :, 2]
-
-    def dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return u[:, 0] * v[:, 0] + u[:, 1] * v[:, 1] + u[:, 2] * v[:, 2]
-
-    err = np.abs(dot(c0, c0) - 1.0)
-    for e in (
-        np.abs(dot(c1, c1) - 1.0),
-        np.abs(dot(c2, c2) - 1.0),
-        np.abs(dot(c0, c1)),
-        np.abs(dot(c0, c2)),
-        np.abs(dot(c1, c2)),
+    (a, b, c), (d, e, f), (g, h, i) = np.ascontiguousarray(Rb.transpose(1, 2, 0))
+    err = np.abs(a * a + d * d + g * g - 1.0)
+    for dev in (
+        np.abs(b * b + e * e + h * h - 1.0),
+        np.abs(c * c + f * f + i * i - 1.0),
+        np.abs(a * b + d * e + g * h),
+        np.abs(a * c + d * f + g * i),
+        np.abs(b * c + e * f + h * i),
     ):
-        np.maximum(err, e, out=err)
-    cross = np.stack(
-        [
-            c1[:, 1] * c2[:, 2] - c1[:, 2] * c2[:, 1],
-            c1[:, 2] * c2[:, 0] - c1[:, 0] * c2[:, 2],
-            c1[:, 0] * c2[:, 1] - c1[:, 1] * c2[:, 0],
-        ],
-        axis=1,
-    )
-    det = dot(c0, cross)
+        np.maximum(err, dev, out=err)
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
     bad = (err > tol) | (det < 0)
     if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        where = "" if (single or Rb.shape[0] == 1) else f"[{i}]"
+        k = int(np.flatnonzero(bad)[0])
+        where = "" if (single or Rb.shape[0] == 1) else f"[{k}]"
         raise InputError(
             f"{name}{where} rotation is not orthonormal with det +1 "
-            f"(max |R^T R - I| = {err[i]:.3g}, det = {det[i]:.6g}, tolerance {tol:g})",
+            f"(max |R^T R - I| = {err[k]:.3g}, det = {det[k]:.6g}, tolerance {tol:g})",
             value=value,
             field=name,
         )

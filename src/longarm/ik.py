@@ -320,7 +320,8 @@ class PieperIK:
             self._fill(
                 T[c], q2, ref[c], qj[:, :, c], valid[:, c], far[:, c], excess[:, c], sing[:, c]
             )
-        _wrap_inplace(qj)
+        _wrap_inplace(qj[0])
+        _wrap_inplace(qj[2:])  # q2 (row 1) is the locked angle itself
         q, valid, far, excess, sing = qj.transpose(2, 1, 0), valid.T, far.T, excess.T, sing.T
         reason = np.where(
             valid, IKFailure.OK, np.where(far, IKFailure.WRIST_TOO_FAR, IKFailure.WRIST_TOO_CLOSE)
@@ -337,13 +338,19 @@ class PieperIK:
         rot = (R[:, 0, 0], R[:, 0, 2], R[:, 1, 0], R[:, 1, 2], R[:, 2, 0], R[:, 2, 2])
         r = np.hypot(pA[:, 0], pA[:, 1])
         locked = r < _SHOULDER_LOCK_M
-        th1f = np.where(locked, ref[:, 0] + self.offsets[0], np.arctan2(pA[:, 1], pA[:, 0]))
+        th1f = np.arctan2(pA[:, 1], pA[:, 0])
         with np.errstate(invalid="ignore", divide="ignore"):
-            c1f = np.where(locked, np.cos(th1f), pA[:, 0] / r)
-            s1f = np.where(locked, np.sin(th1f), pA[:, 1] / r)
+            c1f, s1f = pA[:, 0] / r, pA[:, 1] / r
+        if locked.any():  # the wrist centre on the joint-1 axis: q1 from the reference
+            th1f[locked] = ref[locked, 0] + self.offsets[0]
+            c1f[locked], s1f[locked] = np.cos(th1f[locked]), np.sin(th1f[locked])
         shoulder_flag = np.where(r < SHOULDER_TOL_M, np.uint8(Singularity.SHOULDER), np.uint8(0))
         a_ref = ref[:, 4] + self.offsets[4]
-        ref5 = (a_ref, np.cos(a_ref), np.sin(a_ref))
+        if np.all(a_ref == a_ref[0]):  # one reference (the default): scalars, no trig per pose
+            a0 = float(a_ref[0])
+            ref5 = (a0, math.cos(a0), math.sin(a0))
+        else:
+            ref5 = (a_ref, np.cos(a_ref), np.sin(a_ref))
         for shoulder in (0, 1):
             sgn = 1.0 - 2.0 * shoulder
             sh = _shoulder(
@@ -358,11 +365,12 @@ class PieperIK:
                 pA[:, 2],
             )
             s4, (ok, exc, is_far) = sh[7], sh[-3:]
+            m = _shoulder_rotation(sh[1], sh[2], rot)
             elbow_flag = shoulder_flag | np.where(
                 s4 < SINGULAR_SIN_TOL, np.uint8(Singularity.ELBOW), np.uint8(0)
             )
             for elbow in (0, 1):
-                q_a, q_b, sb = _elbow_wrist(_NP, self, q2, shoulder, elbow, ref5, sh, rot)
+                q_a, q_b, sb = _elbow_wrist(_NP, self, q2, shoulder, elbow, ref5, sh, m)
                 k = 4 * shoulder + 2 * elbow
                 for j in range(7):
                     qj[j, k] = q_a[j]
@@ -405,8 +413,9 @@ def _closed_form_single_impl(ik: PieperIK, T: np.ndarray, q2: float, ref: np.nda
         sgn = 1.0 - 2.0 * shoulder
         sh = _shoulder(_MATH, ik, q2, th1f + shoulder * math.pi, sgn * c1f, sgn * s1f, px, py, pz)
         s4, (ok, exc, is_far) = sh[7], sh[-3:]
+        m = _shoulder_rotation(sh[1], sh[2], rot)
         for elbow in (0, 1):
-            q_a, q_b, sb = _elbow_wrist(_MATH, ik, q2, shoulder, elbow, ref5, sh, rot)
+            q_a, q_b, sb = _elbow_wrist(_MATH, ik, q2, shoulder, elbow, ref5, sh, m)
             flags = shoulder_flag | (Singularity.ELBOW if s4 < SINGULAR_SIN_TOL else 0)
             flags |= Singularity.WRIST if sb < SINGULAR_SIN_TOL else 0
             rows += [q_a, q_b] if ok else [nan7, nan7]
@@ -509,21 +518,35 @@ def _shoulder(xp, ik: PieperIK, q2, th1, c1, s1, px, py, pz):
     )
 
 
+def _shoulder_rotation(c1, s1, rot):
+    """Entries of Rz(-theta1) R_world_tool the wrist needs, from ``rot`` = (r00, r02, r10, r12,
+    r20, r22) of R_world_tool: (m00, m02, m10, m12, r20, r22). Shared by both elbows."""
+    r00, r02, r10, r12, r20, r22 = rot
+    return (
+        c1 * r00 + s1 * r10,
+        c1 * r02 + s1 * r12,
+        c1 * r10 - s1 * r00,
+        c1 * r12 - s1 * r02,
+        r20,
+        r22,
+    )
+
+
 def _elbow_wrist(xp, ik: PieperIK, q2, shoulder, elbow, ref5, sh, rot):
     """One elbow branch of a shoulder branch and both wrist solutions, elementwise.
 
     Runs unchanged on numpy arrays (vectorised over poses) and on Python floats (one pose), so
     the batch and the single-pose paths are the same code. ``sh`` is :func:`_shoulder`'s
     output, ``ref5`` the reference theta5 with its cosine and sine (used where the wrist is
-    numerically singular), ``rot`` the entries (r00, r02, r10, r12, r20, r22) of
-    R_world_tool. Returns (q noflip (7 items), q flip (7 items), sin(theta6)).
+    numerically singular), ``rot`` the shoulder's :func:`_shoulder_rotation`. Returns
+    (q noflip (7 items), q flip (7 items), sin(theta6)).
 
     Few transcendental functions: the cosine and sine of phi = theta2 + theta3 + theta4 come
     from products of unit complex numbers, those of theta5 from the wrist matrix itself.
     """
     off, L3, L4 = ik.offsets, ik.L3, ik.L4
-    th1, c1, s1, psi, cpsi, spsi, th4_abs, s4, c4 = sh[:9]
-    r00, r02, r10, r12, r20, r22 = rot
+    th1, _, _, psi, cpsi, spsi, th4_abs, s4, c4 = sh[:9]
+    m00, m02, m10, m12, r20, r22 = rot  # Rz(-theta1) R_world_tool, see _shoulder_rotation
     sign = (1.0 if shoulder == 0 else -1.0) * (1.0 if elbow == 0 else -1.0)  # up: theta4 * X > 0
     th4 = sign * th4_abs
     bx, by = L3 + L4 * c4, sign * L4 * s4  # beta: the angle at joint 3 between link 3 and A
@@ -534,8 +557,6 @@ def _elbow_wrist(xp, ik: PieperIK, q2, shoulder, elbow, ref5, sh, rot):
     ux, uy = (cpsi * bx + spsi * by) / hb, (spsi * bx - cpsi * by) / hb
     cp, sp = ux * c4 - uy * sign * s4, uy * c4 + ux * sign * s4
     # W = R_4_tool = Rz(-phi) Rx(pi/2) Rz(-theta1) R_world_tool = Rz(t5) Ry(t6) Rz(t7)
-    m00, m02 = c1 * r00 + s1 * r10, c1 * r02 + s1 * r12
-    m10, m12 = c1 * r10 - s1 * r00, c1 * r12 - s1 * r02
     w02, w12, w22 = cp * m02 - sp * r22, -sp * m02 - cp * r22, m12
     w00, w10, w20 = cp * m00 - sp * r20, -sp * m00 - cp * r20, m10
     sb = xp.hypot(w02, w12)
