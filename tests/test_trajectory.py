@@ -144,17 +144,28 @@ def test_too_few_samples(arm):
         arm.joint_trajectory(samples, 0.0)
 
 
-def test_block_inverse_of_the_jacobian_matches_numpy(arm):
-    from longarm.trajectory import _wrist_block_inverse
+def test_block_solve_of_the_jacobian_matches_numpy(arm):
+    """The 3x3-block solve, |J^-1|_F and Jdot dq of longarm._rates against dense numpy."""
+    from longarm._rates import WristRates
+    from longarm.model import TOOL_FRAME
+    from longarm.trajectory import ARM_JOINTS, WRIST_JOINTS
 
     rng = np.random.default_rng(9)
     q = rng.uniform(-np.pi, np.pi, size=(500, 7))
+    dq = rng.uniform(-1.0, 1.0, size=(500, 7))
+    dq[:, 1] = 0.0
+    b = rng.normal(size=(500, 6))
+    z, p, frames = arm.batch_kinematics(q, whole=True).chain_arrays()
+    rates = WristRates(z, p, frames[TOOL_FRAME][1], ARM_JOINTS, WRIST_JOINTS)
     J = arm.jacobian(q)[:, :, list(FREE_JOINTS)]
-    r = arm.fk(q)[:, :3, 2] * arm.robot_data.lengths["L_tool"]  # TCP - wrist centre
-    J_inv = _wrist_block_inverse(J, r)
+    np.testing.assert_allclose(rates.jacobian(FREE_JOINTS), J, atol=1e-13)
     cond = np.linalg.cond(J)
-    err = np.abs(J_inv - np.linalg.inv(J)).max(axis=(1, 2)) / np.abs(J_inv).max(axis=(1, 2))
+    x = np.stack(rates.solve(list(b[:, :3].T), list(b[:, 3:].T)), axis=1)
+    x_ref = np.linalg.solve(J, b[..., None])[..., 0]
+    err = np.abs(x - x_ref).max(axis=1) / np.abs(x_ref).max(axis=1)
     assert (err < 1e-15 * cond * 100).all()
-    np.testing.assert_allclose(
-        np.einsum("nij,njk->nik", J_inv, J), np.broadcast_to(np.eye(6), J.shape), atol=1e-9
-    )
+    F_ref = np.linalg.norm(np.linalg.inv(J), axis=(1, 2))
+    np.testing.assert_allclose(rates.inverse_frobenius(), F_ref, rtol=1e-15 * cond.max() * 100)
+    lin, ang = rates.bias(list(dq.T))
+    bias_ref = np.einsum("nij,nj->ni", arm.jacobian_dot(q, dq), dq)
+    np.testing.assert_allclose(np.stack([*lin, *ang], axis=1), bias_ref, atol=1e-12)

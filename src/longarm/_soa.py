@@ -82,11 +82,11 @@ class SoAChain:
         self.placements = [np.asarray(P, dtype=np.float64) for P in joint_placements]
         self.frames = frames
 
-    def chunks(self, q: np.ndarray) -> Iterator[ChainChunk]:
-        """Evaluate the chain on q (N, n_joints), chunk by chunk."""
+    def chunks(self, q: np.ndarray, chunk: int = CHUNK) -> Iterator[ChainChunk]:
+        """Evaluate the chain on q (N, n_joints), ``chunk`` configurations at a time."""
         n = q.shape[0]
-        for i0 in range(0, n, CHUNK):
-            sl = slice(i0, min(i0 + CHUNK, n))
+        for i0 in range(0, n, max(chunk, 1)):
+            sl = slice(i0, min(i0 + chunk, n))
             qc = q[sl].T
             c, s = np.cos(qc), np.sin(qc)
             R: list[Vec3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
@@ -135,9 +135,9 @@ class SoAChain:
             _write_jacobian_dot(out[ch.sl], ch, dq[ch.sl], frame)
         return out
 
-    def evaluate(self, q: np.ndarray) -> list[ChainChunk]:
+    def evaluate(self, q: np.ndarray, chunk: int = CHUNK) -> list[ChainChunk]:
         """The chain at q, kept, so that one pass serves several of the ``chunk_*`` functions."""
-        return list(self.chunks(q))
+        return list(self.chunks(q, chunk))
 
 
 def _write_frame(block: np.ndarray, ch: ChainChunk, name: str) -> None:

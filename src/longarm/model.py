@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from longarm._checks import as_batch, as_finite_array
-from longarm._soa import SoAChain, chunk_frames, chunk_jacobian, chunk_jacobian_dot
+from longarm._soa import CHUNK, SoAChain, chunk_frames, chunk_jacobian, chunk_jacobian_dot
 from longarm.errors import InputError, RobotDataError
 from longarm.robot_data import RobotData, load_robot_data
 from longarm.rotations import matrix_angle_between
@@ -71,6 +71,14 @@ class BatchKinematics:
     def jacobian(self) -> np.ndarray:
         """(N, 6, 7), rows [v; omega], world axes (LOCAL_WORLD_ALIGNED)."""
         return chunk_jacobian(self._chunks, self.n, self._n_joints, TOOL_FRAME)
+
+    def chain_arrays(self) -> tuple[list, list, dict]:
+        """Per joint its axis z_i and origin p_i in the world, and per frame (R, p), as lists of
+        (N,) arrays (structure of arrays); needs ``batch_kinematics(q, whole=True)``."""
+        if len(self._chunks) != 1:
+            raise InputError("chain_arrays needs batch_kinematics(q, whole=True)", value=len(self._chunks))
+        ch = self._chunks[0]
+        return ch.z, ch.p, ch.frames
 
     def jacobian_dot(self, dq: np.ndarray) -> np.ndarray:
         """(N, 6, 7) along the joint velocities dq (N, 7) [rad/s]."""
@@ -180,14 +188,16 @@ class LongArm:
     def _q(self, q: np.ndarray, name: str = "q") -> tuple[np.ndarray, bool]:
         return as_batch(q, name, (self.n_joints,))
 
-    def batch_kinematics(self, q: np.ndarray) -> BatchKinematics:
+    def batch_kinematics(self, q: np.ndarray, *, whole: bool = False) -> BatchKinematics:
         """The chain evaluated once at a batch q (N, 7) [rad], for several quantities.
 
         ``arm.batch_kinematics(q).jacobian()`` equals ``arm.jacobian(q)`` and so on, without
-        evaluating the chain again for each.
+        evaluating the chain again for each. ``whole``: in one piece rather than in cache-sized
+        chunks (for :meth:`BatchKinematics.chain_arrays`).
         """
         qb, _ = self._q(q)
-        return BatchKinematics(self._soa.evaluate(qb), qb.shape[0], self.n_joints)
+        chunk = max(qb.shape[0], 1) if whole else CHUNK
+        return BatchKinematics(self._soa.evaluate(qb, chunk), qb.shape[0], self.n_joints)
 
     def joint_frames(self, q: np.ndarray) -> np.ndarray:
         """World poses of the seven joint frames, ``T_world_joint_i`` (N, 7, 4, 4) [m].

@@ -22,9 +22,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from longarm._rates import WristRates
 from longarm.errors import InputError
 from longarm.ik_path import DEFAULT_MAX_STEP
-from longarm.model import pose_error
+from longarm.model import TOOL_FRAME, pose_error
 
 if TYPE_CHECKING:
     from longarm.model import LongArm
@@ -42,6 +43,9 @@ __all__ = [
 
 #: Indices of the six joints the IK solves (joint 2, index 1, is locked).
 FREE_JOINTS = (0, 2, 3, 4, 5, 6)
+#: The arm joints (1, 3, 4) and the wrist joints (5, 6, 7, axes meeting at the wrist centre).
+ARM_JOINTS = (0, 2, 3)
+WRIST_JOINTS = (4, 5, 6)
 #: Joint speed above which a step between samples counts as a jump, not motion [rad/s]: with
 #: coarse sampling the allowed step grows with dt (from ik_path's 0.2 rad, up to 1 rad).
 MAX_JOINT_RATE = 100.0
@@ -235,7 +239,8 @@ class JointTrajectory:
             [rad/s^2]; dddq (N, 7) [rad/s^3] (central differences of ddq).
         q2: the locked joint-2 angle [rad].
         branch: (N,) IK slot taken at each sample; labels in ``longarm.ik.BRANCH_LABELS``.
-        jacobian: (N, 6, 6) TCP Jacobian of the six free joints (rows [v; omega], world axes).
+        rates: the Jacobian of the free joints solved by blocks (``longarm._rates``); the
+            ``jacobian`` property gives it as (N, 6, 6) (rows [v; omega], world axes).
         samples: the tool path it was computed from.
         report: the checks.
     """
@@ -247,9 +252,14 @@ class JointTrajectory:
     dddq: np.ndarray
     q2: float
     branch: np.ndarray
-    jacobian: np.ndarray = field(repr=False)
+    rates: WristRates = field(repr=False)
     samples: PathSamples = field(repr=False)
     report: TrajectoryReport = field(repr=False)
+
+    @cached_property
+    def jacobian(self) -> np.ndarray:
+        """(N, 6, 6) TCP Jacobian of the six free joints (rows [v; omega], world axes)."""
+        return self.rates.jacobian(FREE_JOINTS)
 
     @cached_property
     def sigma_min(self) -> np.ndarray:
@@ -258,51 +268,7 @@ class JointTrajectory:
         return np.linalg.svd(self.jacobian, compute_uv=False)[:, -1]
 
 
-def _inv3(M: np.ndarray) -> np.ndarray:
-    """Inverses of a batch of 3x3 matrices (n, 3, 3) by the adjugate (NaN/inf where singular)."""
-    (a, b, c), (d, e, f), (g, h, i) = np.ascontiguousarray(M.transpose(1, 2, 0))
-    A, B, C = e * i - f * h, f * g - d * i, d * h - e * g
-    det = a * A + b * B + c * C
-    out = np.empty_like(M)
-    out[:, 0, 0], out[:, 1, 0], out[:, 2, 0] = A, B, C
-    out[:, 0, 1], out[:, 1, 1], out[:, 2, 1] = c * h - b * i, a * i - c * g, b * g - a * h
-    out[:, 0, 2], out[:, 1, 2], out[:, 2, 2] = b * f - c * e, c * d - a * f, a * e - b * d
-    out /= det[:, None, None]
-    return out
-
-
-def _skew(r: np.ndarray) -> np.ndarray:
-    S = np.zeros((r.shape[0], 3, 3))
-    S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -r[:, 2], r[:, 1], -r[:, 0]
-    S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = r[:, 2], -r[:, 1], r[:, 0]
-    return S
-
-
-def _wrist_block_inverse(J: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Inverse of the 6x6 TCP Jacobians (n, 6, 6) of a spherical-wrist arm, by 3x3 blocks.
-
-    The wrist axes meet at the wrist centre A, so about A the Jacobian is block lower
-    triangular: ``J = S [[Jp, 0], [Ja, Jw]]`` with ``S = [[I, -[r]x], [0, I]]``,
-    ``r = p_tcp - p_A`` (n, 3) [m], ``Jp = Jva + [r]x Ja`` the arm joints' Jacobian of point A,
-    ``Ja``, ``Jw`` the angular blocks of the arm and wrist joints. Then
-    ``J^-1 = [[Jp^-1, Jp^-1 [r]x], [-M, Jw^-1 - M [r]x]]`` with ``M = Jw^-1 Ja Jp^-1``: two
-    3x3 inverses instead of a 6x6 one (several times faster, batched, same rounding).
-    """
-    R = _skew(r)
-    # contiguous blocks: numpy's batched matmul is fast on contiguous (n, 3, 3) only
-    Ja, Jw = np.ascontiguousarray(J[:, 3:, :3]), np.ascontiguousarray(J[:, 3:, 3:])
-    Jp = J[:, :3, :3] + R @ Ja
-    Jp_inv, Jw_inv = _inv3(Jp), _inv3(Jw)
-    M = Jw_inv @ Ja @ Jp_inv
-    out = np.empty_like(J)
-    out[:, :3, :3] = Jp_inv
-    out[:, :3, 3:] = Jp_inv @ R
-    out[:, 3:, :3] = -M
-    out[:, 3:, 3:] = Jw_inv - M @ R
-    return out
-
-
-def _sigma_min_search(J: np.ndarray, J_inv: np.ndarray) -> tuple[int, float, np.ndarray]:
+def _sigma_min_search(rates: WristRates, F: np.ndarray) -> tuple[int, float, np.ndarray]:
     """The sample of the smallest sigma_min(J), its value, and the samples below
     :data:`SIGMA_MIN_WARN`, exactly, with SVDs of only the samples that can matter.
 
@@ -310,11 +276,11 @@ def _sigma_min_search(J: np.ndarray, J_inv: np.ndarray) -> tuple[int, float, np.
     U = min sqrt(6)/F, so only samples with 1/F <= U can hold it; only samples with
     1/F < SIGMA_MIN_WARN can be below the warning level. Those alone get an SVD.
     """
-    F = np.sqrt(np.einsum("nij,nij->n", J_inv, J_inv))
-    with np.errstate(divide="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore"):
         lower, upper = 1.0 / F, np.sqrt(6.0) / F
-    cand = np.flatnonzero((lower <= upper.min()) | (lower < SIGMA_MIN_WARN))
-    sig = np.linalg.svd(J[cand], compute_uv=False)[:, -1]
+    lower = np.nan_to_num(lower, nan=0.0)
+    cand = np.flatnonzero((lower <= np.nanmin(upper)) | (lower < SIGMA_MIN_WARN))
+    sig = np.linalg.svd(rates.jacobian(FREE_JOINTS, cand), compute_uv=False)[:, -1]
     k = int(np.argmin(sig))
     return int(cand[k]), float(sig[k]), cand[sig < SIGMA_MIN_WARN]
 
@@ -454,19 +420,25 @@ def joint_trajectory(
         max_step = max(DEFAULT_MAX_STEP, min(1.0, MAX_JOINT_RATE * float(np.max(np.diff(t)))))
     path = arm.ik_path_result(T, q2, q_start, max_step=max_step)
     q = path.q
-    free = list(FREE_JOINTS)
-    kin = arm.batch_kinematics(q)  # one pass of the chain for J, Jdot, FK and the wrist centre
-    J = kin.jacobian()[:, :, free]
-    twist = np.concatenate([samples.velocity, samples.angular_velocity], axis=1)
-    accel = np.concatenate([samples.acceleration, samples.angular_acceleration], axis=1)
     n = t.shape[0]
+    kin = arm.batch_kinematics(q, whole=True)  # one pass of the chain, as vectors of length N
+    z, p, frames = kin.chain_arrays()
+    rates = WristRates(z, p, frames[TOOL_FRAME][1], ARM_JOINTS, WRIST_JOINTS)
+    v, w = samples.velocity.T, samples.angular_velocity.T
+    a, alpha = samples.acceleration.T, samples.angular_acceleration.T
     dq = np.zeros((n, 7))
-    with np.errstate(all="ignore"):
-        J_inv = _wrist_block_inverse(J, T[:, :3, 2] * arm.ik_solver.d7)
-        dq[:, free] = np.einsum("nij,nj->ni", J_inv, twist)
-        bias = np.einsum("nij,nj->ni", kin.jacobian_dot(dq), dq)
-        ddq = np.zeros((n, 7))
-        ddq[:, free] = np.einsum("nij,nj->ni", J_inv, accel - bias)
+    ddq = np.zeros((n, 7))
+    with np.errstate(all="ignore"):  # near a singularity the rates are huge: reported, not hidden
+        x = rates.solve(list(v), list(w))
+        for col, j in enumerate(FREE_JOINTS):
+            dq[:, j] = x[col]
+        lin, ang = rates.bias(
+            [x[FREE_JOINTS.index(j)] if j in FREE_JOINTS else 0.0 for j in range(7)]
+        )
+        x = rates.solve([a[i] - lin[i] for i in range(3)], [alpha[i] - ang[i] for i in range(3)])
+        for col, j in enumerate(FREE_JOINTS):
+            ddq[:, j] = x[col]
+        inv_frobenius = rates.inverse_frobenius()
     dddq = np.gradient(ddq, t, axis=0, edge_order=2)
 
     data = arm.robot_data
@@ -479,7 +451,7 @@ def joint_trajectory(
         + _violations(t, ddq, acc, "acceleration")
         + _violations(t, dddq, jerk, "jerk")
     )
-    k_min, sigma_lowest, near = _sigma_min_search(J, J_inv)
+    k_min, sigma_lowest, near = _sigma_min_search(rates, inv_frobenius)
     report = TrajectoryReport(
         tcp_error_m=float(dp.max()),
         tcp_error_rad=float(dr.max()),
@@ -495,7 +467,7 @@ def joint_trajectory(
         sigma_min=sigma_lowest,
         t_sigma_min=float(t[k_min]),
         near_singular_times=(float(t[near[0]]), float(t[near[-1]])) if near.size else None,
-        singularities=_singular_approaches(arm, t, q, dq, kin.p_world_wrist()),
+        singularities=_singular_approaches(arm, t, q, dq, np.stack(p[WRIST_JOINTS[0]], axis=1)),
         branch_start=path.labels[int(path.branch[0])],
         branch_switches=tuple((float(t[k]), a, b) for k, a, b in path.switches),
         duration=float(t[-1] - t[0]),
@@ -509,7 +481,7 @@ def joint_trajectory(
         dddq=dddq,
         q2=arm.ik_solver.check_q2(q2),
         branch=path.branch,
-        jacobian=J,
+        rates=rates,
         samples=samples,
         report=report,
     )
