@@ -155,7 +155,7 @@ def test_block_solve_of_the_jacobian_matches_numpy(arm):
     dq = rng.uniform(-1.0, 1.0, size=(500, 7))
     dq[:, 1] = 0.0
     b = rng.normal(size=(500, 6))
-    z, p, frames = arm.batch_kinematics(q, whole=True).chain_arrays()
+    z, p, frames = arm.batch_kinematics(q).chain_arrays()
     rates = WristRates(z, p, frames[TOOL_FRAME][1], ARM_JOINTS, WRIST_JOINTS)
     J = arm.jacobian(q)[:, :, list(FREE_JOINTS)]
     np.testing.assert_allclose(rates.jacobian(FREE_JOINTS), J, atol=1e-13)

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["WristRates", "wrist_rates"]
+__all__ = ["WristRates"]
 
 Vec3 = list  # three (N,) arrays (or floats)
 Mat3 = list  # three rows of Vec3
@@ -167,10 +167,3 @@ class WristRates:
             lin = [lin[r] + dq[i] * (a[r] + b[r]) for r in range(3)]
             ang = [ang[r] + dq[i] * dzs[i][r] for r in range(3)]
         return lin, ang
-
-
-def wrist_rates(
-    z: list[Vec3], p: list[Vec3], p_tool: Vec3, arm: tuple[int, ...], wrist: tuple[int, ...]
-) -> WristRates:
-    """Build :class:`WristRates` (see there)."""
-    return WristRates(z, p, p_tool, arm, wrist)

@@ -19,8 +19,6 @@ __all__ = [
     "ChainChunk",
     "SoAChain",
     "chunk_frames",
-    "chunk_jacobian",
-    "chunk_jacobian_dot",
 ]
 
 #: Configurations per chunk (keeps the vectors in cache).
@@ -135,10 +133,6 @@ class SoAChain:
             _write_jacobian_dot(out[ch.sl], ch, dq[ch.sl], frame)
         return out
 
-    def evaluate(self, q: np.ndarray, chunk: int = CHUNK) -> list[ChainChunk]:
-        """The chain at q, kept, so that one pass serves several of the ``chunk_*`` functions."""
-        return list(self.chunks(q, chunk))
-
 
 def _write_frame(block: np.ndarray, ch: ChainChunk, name: str) -> None:
     R, p = ch.frames[name]
@@ -196,20 +190,4 @@ def chunk_frames(chunks: list[ChainChunk], n: int, name: str) -> np.ndarray:
     out = np.empty((n, 4, 4))
     for ch in chunks:
         _write_frame(out[ch.sl], ch, name)
-    return out
-
-
-def chunk_jacobian(chunks: list[ChainChunk], n: int, n_joints: int, frame: str) -> np.ndarray:
-    """The frame's Jacobian (N, 6, n_joints) from an evaluated chain."""
-    out = np.empty((n, 6, n_joints))
-    for ch in chunks:
-        _write_jacobian(out[ch.sl], ch, frame)
-    return out
-
-
-def chunk_jacobian_dot(chunks: list[ChainChunk], dq: np.ndarray, frame: str) -> np.ndarray:
-    """Its time derivative along dq (N, n_joints) from an evaluated chain."""
-    out = np.empty((dq.shape[0], 6, dq.shape[1]))
-    for ch in chunks:
-        _write_jacobian_dot(out[ch.sl], ch, dq[ch.sl], frame)
     return out

@@ -227,7 +227,7 @@ class PieperIK:
             ref, _ = as_batch(q_ref, "q_ref", (7,))
             ref = np.broadcast_to(ref, (n, 7))
         if n == 1:
-            q, valid, reason, sing, excess = self._closed_form_single(T[0], q2, ref[0])
+            q, valid, reason, sing, excess = _closed_form_single(self, T[0], q2, ref[0])
         else:
             q, valid, reason, sing, excess = self._closed_form(T, q2, ref)
         within = np.all((q >= self.q_lower - 1e-12) & (q <= self.q_upper + 1e-12), axis=-1) & valid
@@ -299,9 +299,6 @@ class PieperIK:
                 + " / ".join(parts)
             )
         return UnreachableError(msg, value=k if not single else T[k], field="T_world_tool")
-
-    def _closed_form_single(self, T: np.ndarray, q2: float, ref: np.ndarray):
-        return _closed_form_single_impl(self, T, q2, ref)
 
     def _closed_form(self, T: np.ndarray, q2: float, ref: np.ndarray):
         """All 8 slots for a batch (n, 4, 4): q (n, 8, 7) and per-slot flags.
@@ -392,7 +389,7 @@ def _wrap_inplace(x: np.ndarray) -> None:
     x -= t
 
 
-def _closed_form_single_impl(ik: PieperIK, T: np.ndarray, q2: float, ref: np.ndarray):
+def _closed_form_single(ik: PieperIK, T: np.ndarray, q2: float, ref: np.ndarray):
     """The same as ``PieperIK._closed_form`` for one pose, on Python floats (tens of us)."""
     (r00, _, r02, px), (r10, _, r12, py), (r20, _, r22, pz), _ = T.tolist()
     rot = (r00, r02, r10, r12, r20, r22)

@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from longarm._checks import as_batch, as_finite_array
-from longarm._soa import CHUNK, SoAChain, chunk_frames, chunk_jacobian, chunk_jacobian_dot
+from longarm._checks import as_batch
+from longarm._soa import ChainChunk, SoAChain, chunk_frames
 from longarm.errors import InputError, RobotDataError
 from longarm.robot_data import RobotData, load_robot_data
 from longarm.rotations import matrix_angle_between
@@ -57,33 +57,18 @@ def pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[np.ndarray, np.ndarray
 class BatchKinematics:
     """The kinematic chain at a batch of configurations (see :meth:`LongArm.batch_kinematics`)."""
 
-    def __init__(self, chunks, n: int, n_joints: int) -> None:
-        self._chunks, self.n, self._n_joints = chunks, n, n_joints
+    def __init__(self, chunk: ChainChunk, n: int) -> None:
+        self._chunk, self.n = chunk, n
 
     def T_world_tool(self) -> np.ndarray:
         """(N, 4, 4) [m]"""
-        return chunk_frames(self._chunks, self.n, TOOL_FRAME)
-
-    def p_world_wrist(self) -> np.ndarray:
-        """Wrist centre (N, 3) [m]"""
-        return chunk_frames(self._chunks, self.n, WRIST_FRAME)[:, :3, 3]
-
-    def jacobian(self) -> np.ndarray:
-        """(N, 6, 7), rows [v; omega], world axes (LOCAL_WORLD_ALIGNED)."""
-        return chunk_jacobian(self._chunks, self.n, self._n_joints, TOOL_FRAME)
+        return chunk_frames([self._chunk], self.n, TOOL_FRAME)
 
     def chain_arrays(self) -> tuple[list, list, dict]:
         """Per joint its axis z_i and origin p_i in the world, and per frame (R, p), as lists of
-        (N,) arrays (structure of arrays); needs ``batch_kinematics(q, whole=True)``."""
-        if len(self._chunks) != 1:
-            raise InputError("chain_arrays needs batch_kinematics(q, whole=True)", value=len(self._chunks))
-        ch = self._chunks[0]
+        (N,) arrays (structure of arrays)."""
+        ch = self._chunk
         return ch.z, ch.p, ch.frames
-
-    def jacobian_dot(self, dq: np.ndarray) -> np.ndarray:
-        """(N, 6, 7) along the joint velocities dq (N, 7) [rad/s]."""
-        dqb = as_finite_array(dq, "dq", shape=(self.n, self._n_joints))
-        return chunk_jacobian_dot(self._chunks, dqb, TOOL_FRAME)
 
 
 class LongArm:
@@ -188,16 +173,16 @@ class LongArm:
     def _q(self, q: np.ndarray, name: str = "q") -> tuple[np.ndarray, bool]:
         return as_batch(q, name, (self.n_joints,))
 
-    def batch_kinematics(self, q: np.ndarray, *, whole: bool = False) -> BatchKinematics:
-        """The chain evaluated once at a batch q (N, 7) [rad], for several quantities.
-
-        ``arm.batch_kinematics(q).jacobian()`` equals ``arm.jacobian(q)`` and so on, without
-        evaluating the chain again for each. ``whole``: in one piece rather than in cache-sized
-        chunks (for :meth:`BatchKinematics.chain_arrays`).
-        """
+    def batch_kinematics(self, q: np.ndarray) -> BatchKinematics:
+        """The chain evaluated once, in one piece, at a batch q (N, 7) [rad] (N >= 1), for
+        several quantities without evaluating it again for each."""
         qb, _ = self._q(q)
-        chunk = max(qb.shape[0], 1) if whole else CHUNK
-        return BatchKinematics(self._soa.evaluate(qb, chunk), qb.shape[0], self.n_joints)
+        if qb.shape[0] == 0:
+            raise InputError(
+                "batch_kinematics needs at least one configuration", value=q, field="q"
+            )
+        (chunk,) = self._soa.chunks(qb, qb.shape[0])
+        return BatchKinematics(chunk, qb.shape[0])
 
     def joint_frames(self, q: np.ndarray) -> np.ndarray:
         """World poses of the seven joint frames, ``T_world_joint_i`` (N, 7, 4, 4) [m].
@@ -211,18 +196,18 @@ class LongArm:
         out = self._chain(qb)
         return out[0] if single else out
 
-    def _chain(self, qb: np.ndarray, *, last_only: bool = False) -> np.ndarray:
-        """``T_world_joint_i`` for all i (N, 7, 4, 4), or only joint 7's (N, 1, 4, 4)."""
+    def _chain(self, qb: np.ndarray) -> np.ndarray:
+        """``T_world_joint_i`` for all i (N, 7, 4, 4)."""
         # T_i = T_{i-1} @ P_i @ Rz(q_i). The constant product is one GEMM over the stacked rows
         # ((4N, 4) @ (4, 4)); Rz(q) only mixes columns 0 and 1.
         n = qb.shape[0]
         c, s = np.cos(qb), np.sin(qb)
-        out = np.empty((n, 1 if last_only else self.n_joints, 4, 4))
+        out = np.empty((n, self.n_joints, 4, 4))
         T = np.broadcast_to(self._joint_placements[0], (n, 4, 4))
         for i in range(self.n_joints):
             if i:
                 T = (T.reshape(-1, 4) @ self._joint_placements[i]).reshape(n, 4, 4)
-            Ti = out[:, 0] if last_only else out[:, i]
+            Ti = out[:, i]
             ci, si = c[:, i, None], s[:, i, None]
             Ti[:, :, 0] = ci * T[:, :, 0] + si * T[:, :, 1]
             Ti[:, :, 1] = ci * T[:, :, 1] - si * T[:, :, 0]
@@ -233,8 +218,7 @@ class LongArm:
     def _frame(self, chain: np.ndarray, frame_id: int) -> np.ndarray:
         parent, placement = self._frame_in_joint[frame_id]
         n = chain.shape[0]
-        T_parent = chain[:, -1] if chain.shape[1] == 1 else chain[:, parent - 1]
-        return (T_parent.reshape(-1, 4) @ placement).reshape(n, 4, 4)
+        return (chain[:, parent - 1].reshape(-1, 4) @ placement).reshape(n, 4, 4)
 
     def fk(self, q: np.ndarray) -> np.ndarray:
         """Pose of the tool in the world, ``T_world_tool``.

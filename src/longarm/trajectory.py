@@ -421,7 +421,7 @@ def joint_trajectory(
     path = arm.ik_path_result(T, q2, q_start, max_step=max_step)
     q = path.q
     n = t.shape[0]
-    kin = arm.batch_kinematics(q, whole=True)  # one pass of the chain, as vectors of length N
+    kin = arm.batch_kinematics(q)  # one pass of the chain, as vectors of length N
     z, p, frames = kin.chain_arrays()
     rates = WristRates(z, p, frames[TOOL_FRAME][1], ARM_JOINTS, WRIST_JOINTS)
     v, w = samples.velocity.T, samples.angular_velocity.T
