@@ -1,7 +1,7 @@
 """The exported page in a real headless Chromium, offline: the robot is drawn where Pinocchio
 puts it.
 
-The page written by :func:`longarm.viewer.export_html` gets one extra script (a probe) that
+The page written by :func:`longarm.viz.viewer.export_html` gets one extra script (a probe) that
 waits for the scene, pauses the animation, seeks to given times and writes into the DOM, as
 JSON: the world matrices of named nodes as three.js holds them, and the pixels at the screen
 projections of Pinocchio's link positions with the robot shown and hidden. Chromium runs with
@@ -26,7 +26,7 @@ import pinocchio as pin
 import pytest
 
 from longarm import BSplinePath, paper_waypoints
-from longarm.viewer import TOOL_NODE, export_html, robot_visual
+from longarm.viz.viewer import TOOL_NODE, export_html, robot_visual
 
 CHROMIUM = shutil.which("chromium") or (
     "/usr/bin/chromium" if os.path.exists("/usr/bin/chromium") else None

@@ -1,4 +1,4 @@
-"""longarm.bspline: the paper's matrix form against Cox-de Boor and de Boor, partition of unity,
+"""longarm.path.bspline: the paper's matrix form against Cox-de Boor and de Boor, partition of unity,
 clamped ends, C^(p-1) at knots, local control, and the well-conditioned through-targets solve."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from longarm import InputError
-from longarm import bspline as bs
+from longarm.path import bspline as bs
 
 #: Two evaluations of the same spline (matrix form, Cox-de Boor, de Boor): rounding only.
 CROSS_CHECK_TOL = 1e-12

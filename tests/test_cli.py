@@ -7,8 +7,8 @@ import sys
 
 import pytest
 
-from longarm.cli import main
-from longarm.robot_data import default_robot_file
+from longarm.cli.main import main
+from longarm.robot.data import default_robot_file
 
 
 @pytest.fixture

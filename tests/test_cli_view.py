@@ -13,7 +13,7 @@ import urllib.request
 
 import pytest
 
-from longarm.cli import main
+from longarm.cli.main import main
 
 #: How long the viewer may take to plan and print its URL [s].
 START_TIMEOUT_S = 120

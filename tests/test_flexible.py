@@ -10,8 +10,8 @@ import pinocchio as pin
 import pytest
 
 from longarm import InputError
-from longarm.flexible import BEAM_STIFFNESS_FACTOR, E_STEEL, FlexibleArm
-from longarm.flexible_sim import Gains, simulate, simulate_free
+from longarm.dynamics.flexible import BEAM_STIFFNESS_FACTOR, E_STEEL, FlexibleArm
+from longarm.dynamics.simulation import Gains, simulate, simulate_free
 
 #: The flexible model with zero deflection against the rigid URDF model (rounding of sums of
 #: inertias of order 1e5 kg m^2).

@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 
 from longarm import InputError, UnreachableError
-from longarm.ik import BRANCH_LABELS, IKFailure, Singularity, wrap_angle
+from longarm.ik.pieper import BRANCH_LABELS, IKFailure, Singularity, wrap_angle
 
 from .conftest import FK_TOL_M, FK_TOL_RAD
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from longarm import InputError, JointLimitError, PathContinuityError, UnreachableError
-from longarm.ik import Singularity, wrap_angle
+from longarm.ik.pieper import Singularity, wrap_angle
 
 from .conftest import FK_TOL_M, FK_TOL_RAD
 

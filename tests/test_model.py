@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 
 from longarm import InputError, LongArm
-from longarm.validation import fk_three_way, jacobian_check, twist_fd
+from longarm.kinematics.validation import fk_three_way, jacobian_check, twist_fd
 
 from .conftest import FD_TOL, FK_TOL_M, FK_TOL_RAD, SAME_FORMULA_TOL
 

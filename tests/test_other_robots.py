@@ -10,15 +10,15 @@ import pinocchio as pin
 import pytest
 
 from longarm import InputError, UnreachableError
-from longarm.other_robots import (
+from longarm.robots_other.standard import (
     MAX_JOINT_STEP,
     default_waypoints,
     load_robot,
     plan_robot_path,
     solve_ik_path,
 )
-from longarm.rotations import quat_wxyz_to_matrix, quat_xyzw_to_wxyz
-from longarm.viewer import Viewer, build_scene
+from longarm.geometry.rotations import quat_wxyz_to_matrix, quat_xyzw_to_wxyz
+from longarm.viz.viewer import Viewer, build_scene
 
 #: IK residual [m], [rad] (the solver's tolerance on the SE(3) error is 1e-10).
 IK_TOL = 1e-9

@@ -8,8 +8,8 @@ import pytest
 
 import longarm
 from longarm import BSplinePath, InputError, Waypoint, WaypointError, paper_waypoints
-from longarm import bspline as bs
-from longarm import rotations as rot
+from longarm.path import bspline as bs
+from longarm.geometry import rotations as rot
 
 #: Positions, quaternions computed two ways (rounding only).
 ROUND_TOL = 1e-12
@@ -397,7 +397,7 @@ def test_sample_and_at_shapes():
 
 
 def test_axis_shrinking_to_zero_is_reported(monkeypatch):
-    monkeypatch.setattr(longarm.path, "AXIS_NORM_MIN", 2.0)  # every axis is "too short"
+    monkeypatch.setattr(longarm.path.tool_path, "AXIS_NORM_MIN", 2.0)  # every axis is "too short"
     with pytest.raises(WaypointError, match="orientation='so3'"):
         BSplinePath(paper_waypoints())
 

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from longarm import UnreachableError, Waypoint, save_waypoints
-from longarm.cli import main
-from longarm.plan import CSV_COLUMNS, PlanSettings, plan, settings_from, write_outputs
-from longarm.plots import FIGURES
-from longarm.waypoints import WaypointsFile
+from longarm.cli.main import main
+from longarm.planning.plan import CSV_COLUMNS, PlanSettings, plan, settings_from, write_outputs
+from longarm.viz.plots import FIGURES
+from longarm.path.waypoints import WaypointsFile
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

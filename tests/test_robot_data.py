@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from longarm import RobotDataError, load_robot_data
-from longarm.robot_data import default_robot_file, dh_chain
+from longarm.robot.data import default_robot_file, dh_chain
 
 ROBOT_FILE = default_robot_file()
 

@@ -1,4 +1,4 @@
-"""longarm.rotations: conversions round-trip, exp/log and their Jacobians, validation."""
+"""longarm.geometry.rotations: conversions round-trip, exp/log and their Jacobians, validation."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from longarm import InputError
-from longarm import rotations as rot
+from longarm.geometry import rotations as rot
 
 #: Two computations of the same rotation (rounding only).
 ROUND_TOL = 1e-12

@@ -21,9 +21,9 @@ import numpy as np
 import pytest
 import zmq
 
-from longarm._meshcat_server import LOOPBACK, MeshcatServer
+from longarm.viz.server import LOOPBACK, MeshcatServer
 from longarm.errors import InputError
-from longarm.viewer import Viewer
+from longarm.viz.viewer import Viewer
 
 psutil = pytest.importorskip("psutil", reason="psutil reads the server's sockets")
 
@@ -111,7 +111,7 @@ def test_ctrl_c_or_sigterm_stops_run_viewer_and_its_server(sig):
         """
         import numpy as np
         from longarm import LongArm
-        from longarm.viewer import run_viewer
+        from longarm.viz.viewer import run_viewer
         t = np.linspace(0.0, 1.0, 11)
         raise SystemExit(run_viewer(LongArm.load(), t, np.zeros((11, 7)), fps=10))
         """
@@ -142,7 +142,7 @@ def test_ctrl_c_or_sigterm_stops_run_viewer_and_its_server(sig):
 
 
 def test_the_server_exits_when_its_parent_is_killed():
-    script = "from longarm._meshcat_server import MeshcatServer; s = MeshcatServer(); print(s.pid, flush=True); import time; time.sleep(60)"
+    script = "from longarm.viz.server import MeshcatServer; s = MeshcatServer(); print(s.pid, flush=True); import time; time.sleep(60)"
     proc = subprocess.Popen(
         [sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, start_new_session=True
     )
@@ -161,7 +161,7 @@ def test_the_server_exits_when_its_parent_is_killed():
 
 
 def test_run_viewer_without_blocking_returns_and_cleans_up(arm, capsys):
-    from longarm.viewer import run_viewer
+    from longarm.viz.viewer import run_viewer
 
     before = {p.pid for p in psutil.Process().children(recursive=True)}
     t = np.linspace(0.0, 1.0, 11)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from longarm import BSplinePath, InputError, Waypoint, paper_waypoints
-from longarm.trajectory import FREE_JOINTS, time_scale_factor
+from longarm.trajectory.joint_trajectory import FREE_JOINTS, time_scale_factor
 
 from .conftest import FK_TOL_M, FK_TOL_RAD
 
@@ -145,10 +145,10 @@ def test_too_few_samples(arm):
 
 
 def test_block_solve_of_the_jacobian_matches_numpy(arm):
-    """The 3x3-block solve, |J^-1|_F and Jdot dq of longarm._rates against dense numpy."""
-    from longarm._rates import WristRates
-    from longarm.model import TOOL_FRAME
-    from longarm.trajectory import ARM_JOINTS, WRIST_JOINTS
+    """The 3x3-block solve, |J^-1|_F and Jdot dq of longarm.trajectory.rates against dense numpy."""
+    from longarm.trajectory.rates import WristRates
+    from longarm.kinematics.model import TOOL_FRAME
+    from longarm.trajectory.joint_trajectory import ARM_JOINTS, WRIST_JOINTS
 
     rng = np.random.default_rng(9)
     q = rng.uniform(-np.pi, np.pi, size=(500, 7))

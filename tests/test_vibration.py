@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from longarm import InputError, paper_waypoints
-from longarm.lspb import DEFAULT_BLEND_FRACTION, LSPBPath
-from longarm.rotations import quat_wxyz_to_matrix
-from longarm.vibration import (
+from longarm.path.lspb import DEFAULT_BLEND_FRACTION, LSPBPath
+from longarm.geometry.rotations import quat_wxyz_to_matrix
+from longarm.dynamics.vibration import (
     PROFILES,
     deviation_metrics,
     format_table,

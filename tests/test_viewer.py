@@ -18,8 +18,8 @@ import pytest
 import umsgpack
 
 from longarm import BSplinePath, InputError, paper_waypoints
-from longarm.rotations import quat_wxyz_to_matrix, quat_xyzw_to_wxyz
-from longarm.viewer import (
+from longarm.geometry.rotations import quat_wxyz_to_matrix, quat_xyzw_to_wxyz
+from longarm.viz.viewer import (
     TARGETS_NODE,
     TCP_PATH_NODE,
     TOOL_NODE,

@@ -17,14 +17,14 @@ from longarm.errors import (
     UnreachableError,
     WaypointError,
 )
-from longarm.ik import BRANCH_LABELS, IKFailure, IKResult, Singularity
-from longarm.ik_path import IKPathResult
-from longarm.model import TOOL_FRAME, WRIST_FRAME, LongArm, pose_error
-from longarm.path import BSplinePath, PathSamples
-from longarm.robot_data import DHRow, JointSpec, LinkBody, RobotData, load_robot_data
-from longarm.trajectory import JointTrajectory, LimitViolation, SingularApproach, TrajectoryReport
-from longarm.urdf import urdf_text, write_urdf
-from longarm.waypoints import (
+from longarm.ik.pieper import BRANCH_LABELS, IKFailure, IKResult, Singularity
+from longarm.ik.path_following import IKPathResult
+from longarm.kinematics.model import TOOL_FRAME, WRIST_FRAME, LongArm, pose_error
+from longarm.path.tool_path import BSplinePath, PathSamples
+from longarm.robot.data import DHRow, JointSpec, LinkBody, RobotData, load_robot_data
+from longarm.trajectory.joint_trajectory import JointTrajectory, LimitViolation, SingularApproach, TrajectoryReport
+from longarm.robot.urdf import urdf_text, write_urdf
+from longarm.path.waypoints import (
     Waypoint,
     WaypointsFile,
     load_waypoints,

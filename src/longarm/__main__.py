@@ -2,6 +2,6 @@
 
 import sys
 
-from longarm.cli import main
+from longarm.cli.main import main
 
 sys.exit(main())

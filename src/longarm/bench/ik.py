@@ -26,7 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from longarm.bench import best_of
-from longarm.model import LongArm, pose_error
+from longarm.kinematics.model import LongArm, pose_error
 
 __all__ = ["BenchRow", "main", "paper_path_poses"]
 
@@ -50,7 +50,7 @@ class BenchRow:
 
 def paper_path_poses(dt: float = 1e-3) -> np.ndarray:
     """The paper's path (Eq. 7 targets, 12 s, quartic, axis-angle) as poses (N, 4, 4)."""
-    from longarm.path import BSplinePath, paper_waypoints
+    from longarm.path.tool_path import BSplinePath, paper_waypoints
 
     return BSplinePath(paper_waypoints(), duration=12.0).sample(dt=dt).T_world_tool
 

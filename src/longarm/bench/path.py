@@ -21,9 +21,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from longarm import bspline
-from longarm.path import BSplinePath, _axis_angle_targets
-from longarm.waypoints import paper_waypoints
+from longarm.path import bspline
+from longarm.path.tool_path import BSplinePath, _axis_angle_targets
+from longarm.path.waypoints import paper_waypoints
 
 __all__ = ["main", "run"]
 

@@ -20,9 +20,9 @@ import argparse
 import numpy as np
 
 from longarm.bench import best_of
-from longarm.model import LongArm, pose_error
-from longarm.path import BSplinePath
-from longarm.waypoints import paper_waypoints
+from longarm.kinematics.model import LongArm, pose_error
+from longarm.path.tool_path import BSplinePath
+from longarm.path.waypoints import paper_waypoints
 
 __all__ = ["main"]
 
@@ -61,7 +61,7 @@ def rtb_job(robot, arm: LongArm, n: int, q0: np.ndarray):
     import roboticstoolbox as rtb
     from spatialmath import SE3
 
-    from longarm.rotations import quat_wxyz_to_matrix
+    from longarm.geometry.rotations import quat_wxyz_to_matrix
 
     targets = []
     for wp in paper_waypoints():

@@ -1,0 +1,443 @@
+"""The ``longarm`` command: one thin function per subcommand over the public API.
+
+Errors that longarm raises on purpose (:class:`~longarm.errors.LongArmError`) are printed as one
+line, ``longarm: error: ...``, with exit status 2; no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from longarm.errors import LongArmError
+
+__all__ = ["main"]
+
+_BENCHES = {
+    "ik": "analytic IK, all 8 branches, vs EAIK, Pinocchio CLIK and roboticstoolbox ik_LM",
+    "path": "sampling the paper's 12,001-sample path vs scipy BSpline + RotationSpline",
+    "plan": "the whole paper pipeline vs roboticstoolbox ctraj + ik_LM",
+}
+
+
+def _add_robot_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--robot",
+        type=Path,
+        default=None,
+        help="robot data file (.toml) or its folder (default: the built-in robots/long_arm)",
+    )
+
+
+def _cmd_urdf(args: argparse.Namespace) -> int:
+    from longarm.robot.data import load_robot_data
+    from longarm.robot.urdf import urdf_text, write_urdf
+
+    data = load_robot_data(args.robot)
+    out = args.out if args.out is not None else data.source.with_suffix(".urdf")
+    if args.check:
+        current = out.read_text(encoding="utf-8") if out.is_file() else None
+        if current != urdf_text(data):
+            print(f"{out} is out of date with {data.source}: run `longarm urdf`", file=sys.stderr)
+            return 1
+        print(f"{out} is up to date")
+        return 0
+    path = write_urdf(data, out)
+    print(f"wrote {path}")
+    return 0
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from longarm.kinematics.model import LongArm
+    from longarm.kinematics.validation import (
+        fk_three_way,
+        format_fk_report,
+        format_ik_report,
+        format_jacobian_report,
+        ik_round_trip,
+        jacobian_check,
+    )
+
+    arm = LongArm.load(args.robot)
+    progress = not args.quiet
+    print(f"Validating {arm}")
+    fk = fk_three_way(arm, n=args.samples, seed=args.seed, progress=progress)
+    print(format_fk_report(fk))
+    jac = jacobian_check(arm, n=min(args.samples, 500), seed=args.seed + 1, progress=progress)
+    print(format_jacobian_report(jac))
+    ok = fk.worst_m <= args.tol_m and fk.worst_rad <= args.tol_rad
+    ok &= jac.jacobian_fd <= args.tol_fd and jac.jacobian_dot_fd <= args.tol_fd
+    ok &= jac.jacobian_vs_pinocchio <= 1e-10 and jac.jacobian_dot_vs_pinocchio <= 1e-10
+    ik = ik_round_trip(arm, n=args.ik_samples, seed=args.seed + 2, progress=progress)
+    print(format_ik_report(ik))
+    ok &= ik.worst_m <= args.tol_m and ik.worst_rad <= args.tol_rad and ik.generator_missed == 0
+    print(
+        "PASS" if ok else "FAIL",
+        f"(tolerances: {args.tol_m:g} m, {args.tol_rad:g} rad, FD {args.tol_fd:g})",
+    )
+    return 0 if ok else 1
+
+
+def _cmd_ik(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from longarm.kinematics.model import LongArm
+
+    arm = LongArm.load(args.robot)
+    if args.q is not None:
+        T = arm.fk(np.array(args.q, dtype=float))
+        print("pose from FK of q = " + " ".join(f"{x:g}" for x in args.q))
+    else:
+        from longarm.geometry.rotations import quat_wxyz_to_matrix
+
+        T = np.eye(4)
+        T[:3, :3] = quat_wxyz_to_matrix(np.array(args.quat_wxyz, dtype=float))
+        T[:3, 3] = args.xyz
+    result = arm.ik(T, args.q2, enforce_limits=args.limits)
+    print(
+        f"T_world_tool: p = {np.round(T[:3, 3], 6).tolist()} m, tool z = {np.round(T[:3, 2], 6).tolist()}"
+    )
+    print(
+        f"{'branch':<18} "
+        + " ".join(f"{'q' + str(j + 1):>9}" for j in range(7))
+        + "   residual [m, rad]  flags"
+    )
+    for k, label in enumerate(result.labels):
+        if not result.valid[k]:
+            print(f"{label:<18} (none: {result.reason[k] and _reason_name(result.reason[k])})")
+            continue
+        q = " ".join(f"{x:>9.5f}" for x in result.q[k])
+        flags = _flag_names(int(result.singularity[k])) + (
+            "" if result.within_limits[k] else " outside-limits"
+        )
+        print(f"{label:<18} {q}   {result.residual_m[k]:.1e} {result.residual_rad[k]:.1e}  {flags}")
+    return 0
+
+
+def _reason_name(code: int) -> str:
+    from longarm.ik.pieper import IKFailure
+
+    return IKFailure(int(code)).name.lower().replace("_", " ")
+
+
+def _flag_names(bits: int) -> str:
+    from longarm.ik.pieper import Singularity
+
+    return " ".join(f.name.lower() + "-singular" for f in Singularity if f and bits & f)
+
+
+def _planned(args: argparse.Namespace):
+    """Load the robot and the waypoints, and plan (shared by ``plan`` and ``view``)."""
+    from longarm._util.progress import Progress
+    from longarm.kinematics.model import LongArm
+    from longarm.planning.plan import plan, settings_from
+    from longarm.path.waypoints import load_waypoints
+
+    wf = load_waypoints(args.waypoints) if args.waypoints is not None else None
+    waypoints, settings = settings_from(
+        wf,
+        duration=args.duration,
+        dt=args.dt,
+        q2=args.q2,
+        through=args.through,
+        orientation=args.orientation,
+        degree=args.degree,
+        fit_limits=args.fit_limits or None,
+    )
+    with Progress("planning", 2, enabled=not args.quiet) as bar:
+        arm = LongArm.load(args.robot)
+        bar.update()
+        result = plan(waypoints, settings, arm=arm)
+        bar.update()
+    return arm, result
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from longarm._util.progress import Progress
+    from longarm.planning.plan import write_outputs
+
+    arm, result = _planned(args)
+    waypoints = result.waypoints
+    source = args.waypoints if args.waypoints is not None else "the paper's example (Eq. 7)"
+    progress = not args.quiet
+    s = result.settings
+    print(
+        f"Planned {source}: {len(waypoints)} waypoints, {s.duration:g} s at dt = {s.dt:g} s, degree {s.degree}, "
+        f"{'through the targets' if s.through else 'approximating'}, orientation {s.orientation}, q2 = {s.q2:g} rad"
+    )
+    if result.time_scale_applied > 1.0:
+        print(
+            f"--fit-limits: duration stretched by x{result.time_scale_applied:.4g} to meet every joint limit"
+        )
+    print(result.trajectory.report.format())
+    n_fig = 0 if args.no_plots else 8
+    with Progress("writing files", n_fig, enabled=progress and n_fig > 0) as bar:
+        files = write_outputs(result, args.out, plots=not args.no_plots, progress=bar)
+    if args.html is not None:
+        files.append(_export_html(arm, result, args.html))
+    print(f"wrote {len(files)} files to {args.out}: " + ", ".join(p.name for p in files))
+    return 0
+
+
+def _export_html(arm, result, path: Path) -> Path:
+    from longarm.viz.viewer import export_html
+
+    tr = result.trajectory
+    return export_html(
+        path, arm, tr.t, tr.q, tcp_path=tr.samples.position, targets=result.waypoints
+    )
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from longarm.viz.viewer import run_viewer
+
+    arm, result = _planned(args)
+    tr = result.trajectory
+    print(tr.report.format())
+    return run_viewer(
+        arm,
+        tr.t,
+        tr.q,
+        tcp_path=tr.samples.position,
+        targets=result.waypoints,
+        fps=args.fps,
+        open_browser=args.open,
+        http_port=args.port,
+    )
+
+
+def _cmd_vibration(args: argparse.Namespace) -> int:
+    from longarm.dynamics.vibration import main as vibration_main
+
+    return int(vibration_main(list(args.passthrough)))
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    if args.name not in _BENCHES:
+        known = ", ".join(sorted(_BENCHES))
+        raise LongArmError(
+            f"unknown benchmark {args.name!r}; expected one of: {known}", value=args.name
+        )
+    try:
+        module = importlib.import_module(f"longarm.bench.{args.name}")
+    except ModuleNotFoundError as exc:
+        if exc.name == f"longarm.bench.{args.name}":
+            raise LongArmError(
+                f"benchmark {args.name!r} is not available yet", value=args.name
+            ) from None
+        raise
+    return int(module.main(list(args.bench_args)))
+
+
+def _parser() -> argparse.ArgumentParser:
+    from longarm import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="longarm",
+        description="Smooth 6-DoF B-spline tool paths and joint trajectories for a long 7-joint arm.",
+    )
+    parser.add_argument("--version", action="version", version=f"longarm {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("urdf", help="generate the URDF from the robot data file")
+    _add_robot_arg(p)
+    p.add_argument(
+        "--out", type=Path, default=None, help="output file (default: beside the data file)"
+    )
+    p.add_argument("--check", action="store_true", help="only check that the URDF is up to date")
+    p.set_defaults(func=_cmd_urdf)
+
+    p = sub.add_parser(
+        "validate", help="cross-validate FK (DH / Pinocchio / yourdfpy) and Jacobians"
+    )
+    _add_robot_arg(p)
+    p.add_argument(
+        "--samples", type=_positive_int, default=500, help="random configurations (default 500)"
+    )
+    p.add_argument(
+        "--ik-samples",
+        type=_positive_int,
+        default=20000,
+        help="random poses for the IK round trip (default 20000)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument(
+        "--tol-m", type=float, default=1e-12, help="position tolerance [m] (default 1e-12)"
+    )
+    p.add_argument(
+        "--tol-rad", type=float, default=1e-12, help="rotation tolerance [rad] (default 1e-12)"
+    )
+    p.add_argument(
+        "--tol-fd", type=float, default=1e-6, help="finite-difference tolerance (default 1e-6)"
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.set_defaults(func=_cmd_validate)
+
+    p = sub.add_parser(
+        "plan",
+        help="plan a tool path and joint trajectory (default: the paper's example) and write files",
+        description="Waypoints -> B-spline tool path -> joint trajectory. Writes trajectory.csv, "
+        "trajectory.npz, summary.json and the paper's Figs. 3-10 into --out. Options override the "
+        "waypoints file, which overrides the paper's settings.",
+    )
+    _add_plan_options(p)
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("longarm-out"),
+        help="output folder (default ./longarm-out)",
+    )
+    p.add_argument("--no-plots", action="store_true", help="do not write the figures")
+    p.add_argument(
+        "--html",
+        type=Path,
+        default=None,
+        help="also write a self-contained HTML animation to this file",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.set_defaults(func=_cmd_plan)
+
+    p = sub.add_parser(
+        "view",
+        help="plan (default: the paper's example) and play it in the meshcat viewer on 127.0.0.1",
+        description="Plans like `longarm plan` and plays the joint trajectory as a meshcat animation "
+        "(scrub-able, looping), with the TCP path, the targets and the tool frame. The server "
+        "listens on 127.0.0.1 only; Ctrl-C stops it and every process it started.",
+    )
+    _add_plan_options(p)
+    p.add_argument(
+        "--port", type=int, default=0, help="HTTP port on 127.0.0.1 (default: a free one)"
+    )
+    p.add_argument(
+        "--fps", type=_positive_float, default=50.0, help="animation frames per second (default 50)"
+    )
+    p.add_argument("--open", action="store_true", help="open the page in the default web browser")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.set_defaults(func=_cmd_view)
+
+    p = sub.add_parser("ik", help="all eight analytic IK branches for one tool pose")
+    _add_robot_arg(p)
+    where = p.add_mutually_exclusive_group(required=True)
+    where.add_argument(
+        "--xyz", type=float, nargs=3, metavar=("X", "Y", "Z"), help="TCP position [m]"
+    )
+    where.add_argument(
+        "--q", type=float, nargs=7, metavar="Q", help="take the pose from FK of this q [rad]"
+    )
+    p.add_argument(
+        "--quat-wxyz",
+        type=float,
+        nargs=4,
+        default=(1.0, 0.0, 0.0, 0.0),
+        metavar=("W", "X", "Y", "Z"),
+        help="tool orientation in the world, scalar first (default identity)",
+    )
+    p.add_argument("--q2", type=float, default=0.0, help="locked joint-2 angle [rad] (default 0)")
+    p.add_argument("--limits", action="store_true", help="drop solutions outside the joint limits")
+    p.set_defaults(func=_cmd_ik)
+
+    p = sub.add_parser(
+        "vibration",
+        help="flexible-arm simulation: does a smoother profile excite less vibration?",
+        description="Simulates a flexible model of the arm following the same path timed with "
+        "profiles of different smoothness (LSPB, cubic, quartic, quintic, through-targets) and "
+        "prints TCP deviation, residual vibration, settling time and peak torques. "
+        "Options: see `longarm vibration --help`.",
+        add_help=False,
+    )
+    p.set_defaults(func=_cmd_vibration)
+
+    p = sub.add_parser(
+        "bench",
+        help="side-by-side benchmarks against peer libraries",
+        description="Benchmarks: " + "; ".join(f"{k}: {v}" for k, v in _BENCHES.items()),
+    )
+    p.add_argument("name", help=f"one of: {', '.join(_BENCHES)}")
+    p.add_argument(
+        "bench_args", nargs=argparse.REMAINDER, help="options of that benchmark (see --help)"
+    )
+    p.set_defaults(func=_cmd_bench)
+
+    return parser
+
+
+def _add_plan_options(p: argparse.ArgumentParser) -> None:
+    """The planning options shared by ``plan`` and ``view``."""
+    p.add_argument(
+        "waypoints",
+        nargs="?",
+        type=Path,
+        default=None,
+        help="waypoints YAML file (default: the paper's Eq. 7)",
+    )
+    _add_robot_arg(p)
+    p.add_argument("--duration", type=_positive_float, default=None, help="T_end [s] (paper: 12)")
+    p.add_argument(
+        "--dt", type=_positive_float, default=None, help="sampling step [s] (paper: 0.001)"
+    )
+    p.add_argument("--q2", type=float, default=None, help="locked joint-2 angle [rad] (default 0)")
+    p.add_argument(
+        "--through",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="pass through every target (default: the paper's approximating spline)",
+    )
+    p.add_argument(
+        "--orientation",
+        choices=("axis-angle", "so3"),
+        default=None,
+        help="orientation method (paper: axis-angle)",
+    )
+    p.add_argument("--degree", type=int, default=None, help="B-spline degree (paper: 4)")
+    p.add_argument(
+        "--fit-limits", action="store_true", help="stretch the duration to meet every joint limit"
+    )
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``longarm`` console script. Returns the exit status."""
+    parser = _parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["vibration"]:  # its own options, parsed by longarm.dynamics.vibration.main
+        args = argparse.Namespace(func=_cmd_vibration, passthrough=argv[1:])
+    else:
+        args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except LongArmError as exc:
+        print(f"longarm: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("longarm: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # e.g. `longarm plan | head`: the reader left; stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""longarm's ik layer."""

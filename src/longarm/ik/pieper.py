@@ -1,0 +1,570 @@
+"""Pieper's analytic inverse kinematics of the long arm (paper Section 2), batched.
+
+Joint 2 is locked by the user to one of the robot's discrete angles; the other six joints are
+solved in closed form, for every branch at once and for a whole batch of poses:
+
+1. the wrist centre A is ``p_world_tool - L_tool * z_world_tool`` (joints 5, 6, 7 meet at A);
+2. q1 from ``atan2`` (shoulder *front*: link plane towards A; *back*: turned by pi);
+3. q3 and q4 from the planar two-link problem in the plane of joints 2..4 (elbow *up*/*down*);
+4. q5, q6, q7 from the wrist rotation ``R_4_7 = R_world_4^T R_world_tool``, which for this arm is
+   ``Rz(theta5) Ry(theta6) Rz(theta7)``: ZYZ Euler angles (wrist *noflip*: sin theta6 > 0, or
+   *flip*).
+
+Eight slots, index ``4 * shoulder + 2 * elbow + wrist``; labels in :data:`BRANCH_LABELS`.
+
+Numerics (tolerances are scaled to a 15 m arm): the elbow's sine comes from Heron's formula (no
+``acos`` near the stretched or folded arm); q7 is computed from the residual rotation once q5
+and q6 are known, so the pose is reproduced to rounding even within 1e-7 rad of the wrist
+singularity, where q5 and q7 are individually ill-determined. Exactly at a singularity the free
+angle (q1 with A on the joint-1 axis, q5 with the wrist aligned) is taken from a reference.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from longarm._util.checks import as_batch, as_transform
+from longarm.errors import InputError, RobotDataError, UnreachableError
+from longarm.kinematics.model import pose_error
+
+if TYPE_CHECKING:
+    from longarm.kinematics.model import LongArm
+
+__all__ = [
+    "BRANCH_LABELS",
+    "IKFailure",
+    "IKResult",
+    "PieperIK",
+    "Singularity",
+    "branch_index",
+    "wrap_angle",
+]
+
+#: Labels of the 8 slots: shoulder front/back x elbow up/down x wrist noflip/flip.
+BRANCH_LABELS: tuple[str, ...] = tuple(
+    f"{s}/{e}/{w}" for s in ("front", "back") for e in ("up", "down") for w in ("noflip", "flip")
+)
+
+#: Wrist centre within this of the reachable annulus counts as on its edge [m].
+REACH_TOL_M = 1e-10
+#: sin(elbow) / sin(theta6) below this: flagged near-singular (stretched/folded arm, wrist).
+SINGULAR_SIN_TOL = 1e-6
+#: Wrist centre closer than this to the joint-1 axis: flagged shoulder-singular [m].
+SHOULDER_TOL_M = 1e-6
+#: Below these the free angle is numerically undetermined and taken from the reference; the
+#: pose error this costs is at most about pi times the value (sin theta6), or twice it [m].
+_WRIST_LOCK_SIN = 1e-13
+_SHOULDER_LOCK_M = 1e-13
+_TWO_PI = 2.0 * np.pi
+_TINY = 1e-300  # divides by max(x, _TINY) where x = 0 is possible but the quotient then unused
+#: Poses per chunk of the batch kernel (keeps its temporaries in cache).
+_CHUNK = 4096
+#: q2 matches one of the robot's joint-2 angles to this [rad].
+_Q2_TOL = 1e-9
+
+
+class IKFailure(enum.IntEnum):
+    """Why a slot holds no solution (``IKResult.reason``)."""
+
+    OK = 0
+    WRIST_TOO_FAR = 1  #: wrist centre beyond the stretched arm
+    WRIST_TOO_CLOSE = 2  #: wrist centre inside the folded arm's inner circle
+    OUTSIDE_LIMITS = 3  #: solution exists but violates a joint position limit (only if enforced)
+
+
+class Singularity(enum.IntFlag):
+    """Singular cases of a solution (``IKResult.singularity``), a bit set."""
+
+    NONE = 0
+    SHOULDER = 1  #: wrist centre on the joint-1 axis: q1 free
+    ELBOW = 2  #: arm stretched or folded: elbow up and down coincide
+    WRIST = 4  #: joint 5 and joint 7 axes aligned: only q5 +- q7 determined
+
+
+def wrap_angle(x: np.ndarray) -> np.ndarray:
+    """Angles wrapped to (-pi, pi] [rad]; angles already in that range are returned unchanged."""
+    return x - _TWO_PI * np.ceil((x - np.pi) / _TWO_PI)
+
+
+def branch_index(label: str) -> int:
+    """Slot index of a branch label such as ``"front/up/noflip"``."""
+    try:
+        return BRANCH_LABELS.index(label)
+    except ValueError:
+        raise InputError(
+            f"unknown branch label {label!r}; expected one of {list(BRANCH_LABELS)}",
+            value=label,
+            field="branch",
+        ) from None
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """All eight IK branches for one pose or a batch.
+
+    Shapes are given for a batch of N poses; for a single pose the leading N is absent.
+
+    Attributes:
+        q: joint angles (N, 8, 7) [rad], wrapped to (-pi, pi]; NaN where the branch does not
+            exist (or is outside the limits, when they were enforced).
+        valid: (N, 8) bool, the slot holds a solution.
+        reason: (N, 8) :class:`IKFailure` codes.
+        singularity: (N, 8) :class:`Singularity` bit sets.
+        within_limits: (N, 8) bool, the solution respects every joint position limit.
+        residual_m, residual_rad: (N, 8) FK error of each solution against the pose
+            (position [m], rotation angle [rad]); NaN where invalid or not computed.
+        reach_excess_m: (N, 8) how far the wrist centre is outside the reachable annulus of
+            that shoulder branch [m]; 0 when reachable.
+        q2: the locked joint-2 angle [rad].
+        labels: the slot labels, :data:`BRANCH_LABELS`.
+    """
+
+    q: np.ndarray
+    valid: np.ndarray
+    reason: np.ndarray
+    singularity: np.ndarray
+    within_limits: np.ndarray
+    residual_m: np.ndarray
+    residual_rad: np.ndarray
+    reach_excess_m: np.ndarray
+    q2: float
+    labels: tuple[str, ...] = BRANCH_LABELS
+
+    def branch(self, label: str) -> np.ndarray:
+        """The solution(s) of one branch: (7,) or (N, 7) [rad]."""
+        return self.q[..., branch_index(label), :]
+
+    @property
+    def n_valid(self) -> np.ndarray:
+        """Number of valid slots per pose: () or (N,)."""
+        return self.valid.sum(axis=-1)
+
+
+class PieperIK:
+    """The analytic IK of an arm with this paper's structure (built by :class:`LongArm`).
+
+    The structure is checked from the DH table: alpha = (-pi/2, 0, 0, 0, -pi/2, pi/2, 0),
+    a1 = d2 = d3 = d4 = 0, and joints 5-7 meeting at one point (d5 = a5 = d6 = a6 = a7 = 0).
+    Lengths and theta offsets are free.
+    """
+
+    def __init__(self, arm: LongArm) -> None:
+        self.arm = arm
+        data = arm.robot_data
+        dh = data.dh_array
+        half = np.pi / 2
+        alpha_ok = np.allclose(dh[:, 3], [-half, 0.0, 0.0, 0.0, -half, half, 0.0], atol=1e-15)
+        zero_ok = np.allclose(dh[[0, 4, 5, 6], 2], 0.0, atol=0.0) and np.allclose(
+            dh[[1, 2, 3, 4, 5], 1], 0.0, atol=0.0
+        )
+        if not (alpha_ok and zero_ok):
+            raise RobotDataError(
+                "the analytic IK needs the paper's structure: alpha = (-pi/2, 0, 0, 0, -pi/2, pi/2, 0), "
+                "a1 = a5 = a6 = a7 = 0, d2..d6 = 0",
+                path=data.source,
+                field="dh",
+                value=dh,
+            )
+        self.offsets = dh[:, 0].copy()
+        self.d1 = float(dh[0, 1])
+        self.L2, self.L3, self.L4 = (float(x) for x in dh[1:4, 2])
+        self.d7 = float(dh[6, 1])
+        self.joint2_angles = tuple(data.joint2_angles)
+        self.q_lower, self.q_upper = data.q_lower, data.q_upper
+
+    def check_q2(self, q2: float) -> float:
+        """``q2`` as a float, if it is one of the robot's joint-2 angles; else an error."""
+        try:
+            q2f = float(q2)
+        except (TypeError, ValueError):
+            raise InputError(
+                f"q2 must be a number [rad], got {q2!r}", value=q2, field="q2"
+            ) from None
+        for angle in self.joint2_angles:
+            if abs(angle - q2f) <= _Q2_TOL:
+                return angle
+        allowed = ", ".join(f"{a:.6g}" for a in self.joint2_angles)
+        raise InputError(
+            f"q2 = {q2f:.6g} rad is not one of the robot's joint-2 angles [{allowed}] rad",
+            value=q2,
+            field="q2",
+        )
+
+    # -------------------------------------------------------------- the closed form
+    def solve(
+        self,
+        T_world_tool: np.ndarray,
+        q2: float,
+        *,
+        q_ref: np.ndarray | None = None,
+        enforce_limits: bool = False,
+        residual: bool = True,
+        on_unreachable: str = "raise",
+        _checked: bool = False,
+    ) -> IKResult:
+        """Every branch for a pose (4, 4) or a batch (N, 4, 4); see :meth:`LongArm.ik`."""
+        if on_unreachable not in ("raise", "nan"):
+            raise InputError(
+                f"on_unreachable must be 'raise' or 'nan', got {on_unreachable!r}",
+                value=on_unreachable,
+                field="on_unreachable",
+            )
+        if _checked:  # internal: the caller has validated a batch (N, 4, 4) already
+            T, single = np.asarray(T_world_tool, dtype=np.float64), False
+        else:
+            T, single = as_transform(T_world_tool, "T_world_tool")
+        q2 = self.check_q2(q2)
+        n = T.shape[0]
+        if q_ref is None:
+            ref = np.zeros((n, 7))
+        else:
+            ref, _ = as_batch(q_ref, "q_ref", (7,))
+            ref = np.broadcast_to(ref, (n, 7))
+        if n == 1:
+            q, valid, reason, sing, excess = _closed_form_single(self, T[0], q2, ref[0])
+        else:
+            q, valid, reason, sing, excess = self._closed_form(T, q2, ref)
+        within = np.all((q >= self.q_lower - 1e-12) & (q <= self.q_upper + 1e-12), axis=-1) & valid
+        if enforce_limits:
+            outside = valid & ~within
+            q[outside] = np.nan
+            reason[outside] = IKFailure.OUTSIDE_LIMITS
+            valid = valid & within
+        res_m = np.full((n, 8), np.nan)
+        res_r = np.full((n, 8), np.nan)
+        if residual and n == 1:
+            self._residual_one(q[0], valid[0], T[0], res_m[0], res_r[0])
+        elif residual and valid.any():
+            T_fk = self.arm.fk(q[valid])
+            T_want = np.broadcast_to(T[:, None], (n, 8, 4, 4))[valid]
+            res_m[valid], res_r[valid] = pose_error(T_fk, T_want)
+        if on_unreachable == "raise":
+            none = ~valid.any(axis=1)
+            if none.any():
+                raise self._unreachable(
+                    int(np.flatnonzero(none)[0]), T, reason, excess, single, enforce_limits
+                )
+        result = IKResult(
+            q=q,
+            valid=valid,
+            reason=reason,
+            singularity=sing,
+            within_limits=within,
+            residual_m=res_m,
+            residual_rad=res_r,
+            reach_excess_m=excess,
+            q2=q2,
+        )
+        if single:
+            result = IKResult(
+                **{
+                    k: (v[0] if isinstance(v, np.ndarray) else v)
+                    for k, v in result.__dict__.items()
+                }
+            )
+        return result
+
+    def _residual_one(self, q8, valid8, T, out_m, out_rad) -> None:
+        """FK residuals of one pose's solutions by Pinocchio (faster than numpy for 8)."""
+        model, data, fid = self.arm.model, self.arm.data, self.arm.tool_frame_id
+        target = pin.SE3(T[:3, :3], T[:3, 3])
+        for k in np.flatnonzero(valid8):
+            pin.framesForwardKinematics(model, data, q8[k])
+            err = data.oMf[fid].actInv(target)
+            out_m[k] = math.hypot(*err.translation.tolist())
+            (a, b, c), (d, e, f), (g, h, i) = err.rotation.tolist()
+            out_rad[k] = math.atan2(0.5 * math.hypot(h - f, c - g, d - b), 0.5 * (a + e + i - 1.0))
+
+    def _unreachable(self, k, T, reason, excess, single, enforce_limits) -> UnreachableError:
+        where = "the pose" if single else f"pose {k}"
+        p = T[k, :3, 3]
+        if enforce_limits and np.any(reason[k] == IKFailure.OUTSIDE_LIMITS):
+            msg = f"{where} (TCP at {np.round(p, 4).tolist()} m): every solution is outside the joint limits"
+        else:
+            far = excess[k][reason[k] == IKFailure.WRIST_TOO_FAR]
+            close = excess[k][reason[k] == IKFailure.WRIST_TOO_CLOSE]
+            parts = []
+            if far.size:
+                parts.append(f"{far.min():.4g} m beyond the stretched arm")
+            if close.size:
+                parts.append(f"{close.min():.4g} m inside the folded arm")
+            msg = (
+                f"{where} (TCP at {np.round(p, 4).tolist()} m) is out of reach: wrist centre "
+                + " / ".join(parts)
+            )
+        return UnreachableError(msg, value=k if not single else T[k], field="T_world_tool")
+
+    def _closed_form(self, T: np.ndarray, q2: float, ref: np.ndarray):
+        """All 8 slots for a batch (n, 4, 4): q (n, 8, 7) and per-slot flags.
+
+        Works through the batch in chunks of :data:`_CHUNK` poses, so that the temporaries of
+        the elementwise kernel stay in cache.
+        """
+        n = T.shape[0]
+        qj = np.empty((7, 8, n))  # joint-major, slot, pose: every write is contiguous
+        valid = np.empty((8, n), dtype=bool)
+        far = np.empty((8, n), dtype=bool)
+        excess = np.empty((8, n))
+        sing = np.empty((8, n), dtype=np.uint8)
+        for i in range(0, n, _CHUNK):
+            c = slice(i, min(i + _CHUNK, n))
+            self._fill(
+                T[c], q2, ref[c], qj[:, :, c], valid[:, c], far[:, c], excess[:, c], sing[:, c]
+            )
+        _wrap_inplace(qj[0])
+        _wrap_inplace(qj[2:])  # q2 (row 1) is the locked angle itself
+        q, valid, far, excess, sing = qj.transpose(2, 1, 0), valid.T, far.T, excess.T, sing.T
+        reason = np.where(
+            valid, IKFailure.OK, np.where(far, IKFailure.WRIST_TOO_FAR, IKFailure.WRIST_TOO_CLOSE)
+        ).astype(np.uint8)
+        if not valid.all():
+            q[~valid] = np.nan
+            sing[~valid] = 0
+        return q, valid, reason, sing, excess
+
+    def _fill(self, T, q2, ref, qj, valid, far, excess, sing) -> None:
+        """The kernel on one chunk, written into the (…, 8, chunk) output slices."""
+        pA = T[:, :3, 3] - self.d7 * T[:, :3, 2]
+        R = T[:, :3, :3]
+        rot = (R[:, 0, 0], R[:, 0, 2], R[:, 1, 0], R[:, 1, 2], R[:, 2, 0], R[:, 2, 2])
+        r = np.hypot(pA[:, 0], pA[:, 1])
+        locked = r < _SHOULDER_LOCK_M
+        th1f = np.arctan2(pA[:, 1], pA[:, 0])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            c1f, s1f = pA[:, 0] / r, pA[:, 1] / r
+        if locked.any():  # the wrist centre on the joint-1 axis: q1 from the reference
+            th1f[locked] = ref[locked, 0] + self.offsets[0]
+            c1f[locked], s1f[locked] = np.cos(th1f[locked]), np.sin(th1f[locked])
+        shoulder_flag = np.where(r < SHOULDER_TOL_M, np.uint8(Singularity.SHOULDER), np.uint8(0))
+        a_ref = ref[:, 4] + self.offsets[4]
+        if np.all(a_ref == a_ref[0]):  # one reference (the default): scalars, no trig per pose
+            a0 = float(a_ref[0])
+            ref5 = (a0, math.cos(a0), math.sin(a0))
+        else:
+            ref5 = (a_ref, np.cos(a_ref), np.sin(a_ref))
+        for shoulder in (0, 1):
+            sgn = 1.0 - 2.0 * shoulder
+            sh = _shoulder(
+                _NP,
+                self,
+                q2,
+                th1f + shoulder * np.pi,
+                sgn * c1f,
+                sgn * s1f,
+                pA[:, 0],
+                pA[:, 1],
+                pA[:, 2],
+            )
+            s4, (ok, exc, is_far) = sh[7], sh[-3:]
+            m = _shoulder_rotation(sh[1], sh[2], rot)
+            elbow_flag = shoulder_flag | np.where(
+                s4 < SINGULAR_SIN_TOL, np.uint8(Singularity.ELBOW), np.uint8(0)
+            )
+            for elbow in (0, 1):
+                q_a, q_b, sb = _elbow_wrist(_NP, self, q2, shoulder, elbow, ref5, sh, m)
+                k = 4 * shoulder + 2 * elbow
+                for j in range(7):
+                    qj[j, k] = q_a[j]
+                    qj[j, k + 1] = q_b[j]
+                valid[k : k + 2] = ok
+                excess[k : k + 2] = exc
+                far[k : k + 2] = is_far
+                sing[k : k + 2] = elbow_flag | np.where(
+                    sb < SINGULAR_SIN_TOL, np.uint8(Singularity.WRIST), np.uint8(0)
+                )
+
+
+def _wrap_inplace(x: np.ndarray) -> None:
+    """``x = wrap_angle(x)`` without temporaries (the same arithmetic)."""
+    t = x - np.pi
+    t /= _TWO_PI
+    np.ceil(t, out=t)
+    t *= _TWO_PI
+    x -= t
+
+
+def _closed_form_single(ik: PieperIK, T: np.ndarray, q2: float, ref: np.ndarray):
+    """The same as ``PieperIK._closed_form`` for one pose, on Python floats (tens of us)."""
+    (r00, _, r02, px), (r10, _, r12, py), (r20, _, r22, pz), _ = T.tolist()
+    rot = (r00, r02, r10, r12, r20, r22)
+    d7 = ik.d7
+    px, py, pz = px - d7 * r02, py - d7 * r12, pz - d7 * r22
+    r = math.hypot(px, py)
+    if r < _SHOULDER_LOCK_M:
+        th1f = float(ref[0]) + ik.offsets[0]
+        c1f, s1f = math.cos(th1f), math.sin(th1f)
+    else:
+        th1f, c1f, s1f = math.atan2(py, px), px / r, py / r
+    shoulder_flag = Singularity.SHOULDER if r < SHOULDER_TOL_M else 0
+    a_ref = float(ref[4]) + ik.offsets[4]
+    ref5 = (a_ref, math.cos(a_ref), math.sin(a_ref))
+    rows, valid, reason, sing, excess = [], [], [], [], []
+    nan7 = [math.nan] * 7
+    for shoulder in (0, 1):
+        sgn = 1.0 - 2.0 * shoulder
+        sh = _shoulder(_MATH, ik, q2, th1f + shoulder * math.pi, sgn * c1f, sgn * s1f, px, py, pz)
+        s4, (ok, exc, is_far) = sh[7], sh[-3:]
+        m = _shoulder_rotation(sh[1], sh[2], rot)
+        for elbow in (0, 1):
+            q_a, q_b, sb = _elbow_wrist(_MATH, ik, q2, shoulder, elbow, ref5, sh, m)
+            flags = shoulder_flag | (Singularity.ELBOW if s4 < SINGULAR_SIN_TOL else 0)
+            flags |= Singularity.WRIST if sb < SINGULAR_SIN_TOL else 0
+            rows += [q_a, q_b] if ok else [nan7, nan7]
+            valid += [ok, ok]
+            reason += [
+                IKFailure.OK
+                if ok
+                else (IKFailure.WRIST_TOO_FAR if is_far else IKFailure.WRIST_TOO_CLOSE)
+            ] * 2
+            sing += [int(flags) if ok else 0] * 2
+            excess += [exc, exc]
+    q = wrap_angle(np.array(rows))
+    return (
+        q[None],
+        np.array([valid]),
+        np.array([reason], dtype=np.uint8),
+        np.array([sing], dtype=np.uint8),
+        np.array([excess]),
+    )
+
+
+class _MathNS:
+    """The few functions the kernel needs, on Python floats (the single-pose fast path)."""
+
+    atan2 = staticmethod(math.atan2)
+    hypot = staticmethod(math.hypot)
+    sqrt = staticmethod(math.sqrt)
+    cos = staticmethod(math.cos)
+    sin = staticmethod(math.sin)
+    maximum = staticmethod(max)
+
+    @staticmethod
+    def clip(x: float, lo: float, hi: float) -> float:
+        return lo if x < lo else hi if x > hi else x
+
+    @staticmethod
+    def where(cond: bool, a: float, b: float) -> float:
+        return a if cond else b
+
+
+class _NumpyNS:
+    """The same functions on numpy arrays (the batch path)."""
+
+    atan2 = staticmethod(np.arctan2)
+    hypot = staticmethod(np.hypot)
+    sqrt = staticmethod(np.sqrt)
+    cos = staticmethod(np.cos)
+    sin = staticmethod(np.sin)
+    maximum = staticmethod(np.maximum)
+    clip = staticmethod(np.clip)
+    where = staticmethod(np.where)
+
+
+_MATH, _NP = _MathNS(), _NumpyNS()
+
+
+def _shoulder(xp, ik: PieperIK, q2, th1, c1, s1, px, py, pz):
+    """Shoulder-level quantities of one shoulder branch, elementwise (numpy or floats).
+
+    ``th1`` is theta1 of the branch, ``c1, s1`` its cosine and sine; ``p*`` the wrist centre
+    [m]. Returns (th1, c1, s1, psi, cos psi, sin psi, |theta4|, s4, c4, reachable,
+    reach excess [m], beyond-the-stretched-arm), with psi the direction from joint 3 to A in
+    the arm's plane and s4, c4 the sine and cosine of the elbow angle.
+    """
+    L2, L3, L4 = ik.L2, ik.L3, ik.L4
+    X = px * c1 + py * s1  # in-plane coordinates of A (x1 axis; y1 = -world z)
+    Y = ik.d1 - pz
+    th2 = q2 + ik.offsets[1]
+    dx = X - L2 * math.cos(th2)
+    dy = Y - L2 * math.sin(th2)
+    D = xp.hypot(dx, dy)
+    far = D - (L3 + L4)
+    close = abs(L3 - L4) - D
+    excess = xp.maximum(xp.maximum(far, close), 0.0)
+    ok = excess <= REACH_TOL_M
+    # sin(theta4) by Heron's formula: accurate for the stretched and folded arm
+    heron = (
+        (D + L3 + L4)
+        * xp.maximum(L3 + L4 - D, 0.0)
+        * xp.maximum(D - L3 + L4, 0.0)
+        * xp.maximum(D + L3 - L4, 0.0)
+    )
+    s4 = xp.sqrt(heron) / (2.0 * L3 * L4)
+    c4 = xp.clip((D * D - L3 * L3 - L4 * L4) / (2.0 * L3 * L4), -1.0, 1.0)
+    h4 = xp.hypot(s4, c4)  # 1 but for rounding and the clip at the edge of reach
+    Ds = xp.maximum(D, _TINY)
+    return (
+        th1,
+        c1,
+        s1,
+        xp.atan2(dy, dx),
+        dx / Ds,
+        dy / Ds,
+        xp.atan2(s4, c4),
+        s4 / h4,
+        c4 / h4,
+        ok,
+        excess,
+        far > 0,
+    )
+
+
+def _shoulder_rotation(c1, s1, rot):
+    """Entries of Rz(-theta1) R_world_tool the wrist needs, from ``rot`` = (r00, r02, r10, r12,
+    r20, r22) of R_world_tool: (m00, m02, m10, m12, r20, r22). Shared by both elbows."""
+    r00, r02, r10, r12, r20, r22 = rot
+    return (
+        c1 * r00 + s1 * r10,
+        c1 * r02 + s1 * r12,
+        c1 * r10 - s1 * r00,
+        c1 * r12 - s1 * r02,
+        r20,
+        r22,
+    )
+
+
+def _elbow_wrist(xp, ik: PieperIK, q2, shoulder, elbow, ref5, sh, rot):
+    """One elbow branch of a shoulder branch and both wrist solutions, elementwise.
+
+    Runs unchanged on numpy arrays (vectorised over poses) and on Python floats (one pose), so
+    the batch and the single-pose paths are the same code. ``sh`` is :func:`_shoulder`'s
+    output, ``ref5`` the reference theta5 with its cosine and sine (used where the wrist is
+    numerically singular), ``rot`` the shoulder's :func:`_shoulder_rotation`. Returns
+    (q noflip (7 items), q flip (7 items), sin(theta6)).
+
+    Few transcendental functions: the cosine and sine of phi = theta2 + theta3 + theta4 come
+    from products of unit complex numbers, those of theta5 from the wrist matrix itself.
+    """
+    off, L3, L4 = ik.offsets, ik.L3, ik.L4
+    th1, _, _, psi, cpsi, spsi, th4_abs, s4, c4 = sh[:9]
+    m00, m02, m10, m12, r20, r22 = rot  # Rz(-theta1) R_world_tool, see _shoulder_rotation
+    sign = (1.0 if shoulder == 0 else -1.0) * (1.0 if elbow == 0 else -1.0)  # up: theta4 * X > 0
+    th4 = sign * th4_abs
+    bx, by = L3 + L4 * c4, sign * L4 * s4  # beta: the angle at joint 3 between link 3 and A
+    phi3 = psi - xp.atan2(by, bx)  # absolute angle of link 3
+    th3 = phi3 - (q2 + off[1])
+    # e^{i phi} = e^{i psi} e^{-i beta} e^{i theta4}, phi = theta2 + theta3 + theta4
+    hb = xp.hypot(bx, by)
+    ux, uy = (cpsi * bx + spsi * by) / hb, (spsi * bx - cpsi * by) / hb
+    cp, sp = ux * c4 - uy * sign * s4, uy * c4 + ux * sign * s4
+    # W = R_4_tool = Rz(-phi) Rx(pi/2) Rz(-theta1) R_world_tool = Rz(t5) Ry(t6) Rz(t7)
+    w02, w12, w22 = cp * m02 - sp * r22, -sp * m02 - cp * r22, m12
+    w00, w10, w20 = cp * m00 - sp * r20, -sp * m00 - cp * r20, m10
+    sb = xp.hypot(w02, w12)
+    b = xp.atan2(sb, w22)
+    locked = sb < _WRIST_LOCK_SIN
+    a_ref, ca_ref, sa_ref = ref5
+    sbs = xp.maximum(sb, _TINY)
+    a = xp.where(locked, a_ref, xp.atan2(w12, w02))
+    ca, sa = xp.where(locked, ca_ref, w02 / sbs), xp.where(locked, sa_ref, w12 / sbs)
+    # theta7 from the residual rotation Ry(-b) Rz(-a) W: exact pose even when sin(b) is tiny
+    c = xp.atan2(ca * w10 - sa * w00, w22 * (ca * w00 + sa * w10) - sb * w20)
+    q_a = (th1 - off[0], q2, th3 - off[2], th4 - off[3], a - off[4], b - off[5], c - off[6])
+    q_b = (q_a[0], q2, q_a[2], q_a[3], a + (math.pi - off[4]), -b - off[5], c + (math.pi - off[6]))
+    return q_a, q_b, sb

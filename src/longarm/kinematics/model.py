@@ -1,0 +1,397 @@
+"""The long arm as a Pinocchio model: forward kinematics, Jacobian and its time derivative.
+
+Pinocchio (on the URDF generated from the robot data) is the reference. For a batch of
+configurations the same chain is evaluated in vectorised numpy from the Pinocchio model's own
+joint placements (no Python loop of Pinocchio calls), so that a 12,001-sample path costs a few
+milliseconds; the tests check both against each other, against the product of DH matrices and
+against yourdfpy.
+
+Frames: the world frame is DH frame 0 (z up, at the foot of the column); ``tool`` is the TCP
+(DH frame 7); ``wrist_centre`` is point A (DH frame 4). Jacobians are in LOCAL_WORLD_ALIGNED
+form: rows ``[v; omega]`` of the TCP, world axes, ``v`` the velocity of the TCP point [m/s] and
+``omega`` the angular velocity [rad/s].
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from longarm._util.checks import as_batch
+from longarm.kinematics.chain import ChainChunk, SoAChain, chunk_frames
+from longarm.errors import InputError, RobotDataError
+from longarm.robot.data import RobotData, load_robot_data
+from longarm.geometry.rotations import matrix_angle_between
+from longarm.robot.urdf import urdf_text
+
+__all__ = [
+    "TOOL_FRAME",
+    "WRIST_FRAME",
+    "BatchKinematics",
+    "LongArm",
+    "pose_error",
+]
+
+#: Name of the TCP frame in the URDF / Pinocchio model.
+TOOL_FRAME = "tool"
+#: Name of the wrist-centre frame (point A) in the URDF / Pinocchio model.
+WRIST_FRAME = "wrist_centre"
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+#: Batches up to this size are evaluated by Pinocchio one by one (faster than numpy for few).
+_PINOCCHIO_BATCH_MAX = 16
+
+
+def pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distance between poses: position error [m] and rotation angle [rad], shape (...,).
+
+    Args:
+        T_a, T_b: homogeneous transforms (..., 4, 4).
+    """
+    dp = np.linalg.norm(T_a[..., :3, 3] - T_b[..., :3, 3], axis=-1)
+    return dp, matrix_angle_between(T_a[..., :3, :3], T_b[..., :3, :3])
+
+
+class BatchKinematics:
+    """The kinematic chain at a batch of configurations (see :meth:`LongArm.batch_kinematics`)."""
+
+    def __init__(self, chunk: ChainChunk, n: int) -> None:
+        self._chunk, self.n = chunk, n
+
+    def T_world_tool(self) -> np.ndarray:
+        """(N, 4, 4) [m]"""
+        return chunk_frames([self._chunk], self.n, TOOL_FRAME)
+
+    def chain_arrays(self) -> tuple[list, list, dict]:
+        """Per joint its axis z_i and origin p_i in the world, and per frame (R, p), as lists of
+        (N,) arrays (structure of arrays)."""
+        ch = self._chunk
+        return ch.z, ch.p, ch.frames
+
+
+class LongArm:
+    """The long arm: its data, its Pinocchio model, and batched kinematics.
+
+    Build it with :meth:`load` (the robot in ``robots/long_arm``, through its committed URDF) or
+    :meth:`from_data` (any :class:`~longarm.robot.data.RobotData`, URDF generated in memory).
+
+    Attributes:
+        robot_data: the validated data file.
+        model: Pinocchio model (7 revolute joints ``joint1`` .. ``joint7``).
+        data: Pinocchio data for ``model`` (used by the single-configuration calls; not
+            thread-safe).
+        urdf: the URDF text the model was built from.
+        urdf_path: the URDF file, or ``None`` when built in memory.
+        tool_frame_id, wrist_frame_id: Pinocchio frame indices of ``tool`` and ``wrist_centre``.
+    """
+
+    n_joints = 7
+
+    def __init__(self, robot_data: RobotData, urdf: str, urdf_path: Path | None = None) -> None:
+        self.robot_data = robot_data
+        self.urdf = urdf
+        self.urdf_path = urdf_path
+        self.model = pin.buildModelFromXML(urdf)
+        self.data = self.model.createData()
+        if self.model.nq != self.n_joints or self.model.nv != self.n_joints:
+            raise RobotDataError(
+                f"expected a model with {self.n_joints} joint coordinates, got nq={self.model.nq}",
+                path=urdf_path,
+                field="joints",
+                value=self.model.nq,
+            )
+        for k in range(1, self.model.njoints):
+            if self.model.joints[k].shortname() != "JointModelRZ":
+                raise RobotDataError(
+                    f"joint {self.model.names[k]} is {self.model.joints[k].shortname()}, "
+                    "expected a revolute joint about its z axis",
+                    path=urdf_path,
+                    field=self.model.names[k],
+                )
+        self._ik = None
+        self.tool_frame_id = self.model.getFrameId(TOOL_FRAME)
+        self.wrist_frame_id = self.model.getFrameId(WRIST_FRAME)
+        # The chain as plain arrays for the vectorised batch evaluation (longarm.kinematics.chain).
+        self._joint_placements = np.array(
+            [self.model.jointPlacements[k].homogeneous for k in range(1, self.model.njoints)]
+        )
+        self._frame_in_joint = {}
+        for fid in (self.tool_frame_id, self.wrist_frame_id):
+            frame = self.model.frames[fid]
+            self._frame_in_joint[fid] = (frame.parentJoint, frame.placement.homogeneous.copy())
+        self._soa = SoAChain(
+            self._joint_placements,
+            {
+                name: (self._frame_in_joint[fid][0] - 1, self._frame_in_joint[fid][1])
+                for name, fid in (
+                    (TOOL_FRAME, self.tool_frame_id),
+                    (WRIST_FRAME, self.wrist_frame_id),
+                )
+            },
+        )
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def load(cls, robot: str | Path | None = None) -> LongArm:
+        """Load a robot from its data file and the URDF beside it.
+
+        Args:
+            robot: the data file (``.toml``) or its folder; ``None`` for the built-in long arm
+                (``robots/long_arm``). The URDF is the file of the same name with ``.urdf``;
+                when it is missing, it is generated in memory from the data file.
+        """
+        robot_data = load_robot_data(robot)
+        urdf_path = robot_data.source.with_suffix(".urdf")
+        if urdf_path.is_file():
+            return cls(robot_data, urdf_path.read_text(encoding="utf-8"), urdf_path)
+        return cls(robot_data, urdf_text(robot_data))
+
+    @classmethod
+    def from_data(cls, robot_data: RobotData) -> LongArm:
+        """Build the model from data, with the URDF generated in memory."""
+        return cls(robot_data, urdf_text(robot_data))
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def joint2_angles(self) -> tuple[float, ...]:
+        """The discrete angles joint 2 may be locked to [rad]."""
+        return self.robot_data.joint2_angles
+
+    @property
+    def q_lower(self) -> np.ndarray:
+        """Lower joint position limits (7,) [rad]."""
+        return self.robot_data.q_lower
+
+    @property
+    def q_upper(self) -> np.ndarray:
+        """Upper joint position limits (7,) [rad]."""
+        return self.robot_data.q_upper
+
+    # ------------------------------------------------------------------ kinematics
+    def _q(self, q: np.ndarray, name: str = "q") -> tuple[np.ndarray, bool]:
+        return as_batch(q, name, (self.n_joints,))
+
+    def batch_kinematics(self, q: np.ndarray) -> BatchKinematics:
+        """The chain evaluated once, in one piece, at a batch q (N, 7) [rad] (N >= 1), for
+        several quantities without evaluating it again for each."""
+        qb, _ = self._q(q)
+        if qb.shape[0] == 0:
+            raise InputError(
+                "batch_kinematics needs at least one configuration", value=q, field="q"
+            )
+        (chunk,) = self._soa.chunks(qb, qb.shape[0])
+        return BatchKinematics(chunk, qb.shape[0])
+
+    def joint_frames(self, q: np.ndarray) -> np.ndarray:
+        """World poses of the seven joint frames, ``T_world_joint_i`` (N, 7, 4, 4) [m].
+
+        Joint frame i is URDF link ``link_i`` (its z axis is joint i's axis). Vectorised.
+
+        Args:
+            q: joint angles (N, 7) or (7,) [rad]; a single q gives (7, 4, 4).
+        """
+        qb, single = self._q(q)
+        out = self._chain(qb)
+        return out[0] if single else out
+
+    def _chain(self, qb: np.ndarray) -> np.ndarray:
+        """``T_world_joint_i`` for all i (N, 7, 4, 4)."""
+        # T_i = T_{i-1} @ P_i @ Rz(q_i). The constant product is one GEMM over the stacked rows
+        # ((4N, 4) @ (4, 4)); Rz(q) only mixes columns 0 and 1.
+        n = qb.shape[0]
+        c, s = np.cos(qb), np.sin(qb)
+        out = np.empty((n, self.n_joints, 4, 4))
+        T = np.broadcast_to(self._joint_placements[0], (n, 4, 4))
+        for i in range(self.n_joints):
+            if i:
+                T = (T.reshape(-1, 4) @ self._joint_placements[i]).reshape(n, 4, 4)
+            Ti = out[:, i]
+            ci, si = c[:, i, None], s[:, i, None]
+            Ti[:, :, 0] = ci * T[:, :, 0] + si * T[:, :, 1]
+            Ti[:, :, 1] = ci * T[:, :, 1] - si * T[:, :, 0]
+            Ti[:, :, 2:] = T[:, :, 2:]
+            T = Ti
+        return out
+
+    def _frame(self, chain: np.ndarray, frame_id: int) -> np.ndarray:
+        parent, placement = self._frame_in_joint[frame_id]
+        n = chain.shape[0]
+        return (chain[:, parent - 1].reshape(-1, 4) @ placement).reshape(n, 4, 4)
+
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        """Pose of the tool in the world, ``T_world_tool``.
+
+        Args:
+            q: joint angles (7,) or (N, 7) [rad].
+
+        Returns:
+            (4, 4) or (N, 4, 4) homogeneous transforms [m].
+        """
+        qb, single = self._q(q)
+        if single:
+            pin.framesForwardKinematics(self.model, self.data, qb[0])
+            return self.data.oMf[self.tool_frame_id].homogeneous.copy()
+        if qb.shape[0] <= _PINOCCHIO_BATCH_MAX:  # a handful: Pinocchio's C++ beats numpy's overhead
+            out = np.empty((qb.shape[0], 4, 4))
+            for k, qk in enumerate(qb):
+                pin.framesForwardKinematics(self.model, self.data, qk)
+                out[k] = self.data.oMf[self.tool_frame_id].homogeneous
+            return out
+        return self._soa.frame(qb, TOOL_FRAME)
+
+    def wrist_centre(self, q: np.ndarray) -> np.ndarray:
+        """Position of point A (wrist centre) in the world, ``p_world_wrist`` (3,) or (N, 3) [m]."""
+        qb, single = self._q(q)
+        p = self._soa.frame_position(qb, WRIST_FRAME)
+        return p[0] if single else p
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """TCP Jacobian in LOCAL_WORLD_ALIGNED form, rows ``[v; omega]``.
+
+        ``[v; omega] = J(q) dq`` with ``v`` the TCP velocity [m/s] and ``omega`` the tool's
+        angular velocity [rad/s], both in world axes.
+
+        Args:
+            q: joint angles (7,) or (N, 7) [rad].
+
+        Returns:
+            (6, 7) or (N, 6, 7).
+        """
+        qb, single = self._q(q)
+        if single:
+            J = pin.computeFrameJacobian(self.model, self.data, qb[0], self.tool_frame_id, _LWA)
+            return np.array(J)
+        return self._soa.jacobian(qb, TOOL_FRAME)
+
+    def jacobian_dot(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """Time derivative of :meth:`jacobian` along a joint velocity.
+
+        ``dJ/dt = d/dt J(q(t))`` with ``dq/dt = dq``, so that the TCP's classical acceleration
+        is ``[a; alpha] = J ddq + Jdot dq`` (world axes, [m/s^2] and [rad/s^2]).
+
+        Args:
+            q: joint angles (7,) or (N, 7) [rad].
+            dq: joint velocities, same shape [rad/s].
+
+        Returns:
+            (6, 7) or (N, 6, 7) [1/s].
+        """
+        qb, single = self._q(q)
+        dqb, single_dq = as_batch(dq, "dq", (self.n_joints,))
+        if qb.shape != dqb.shape:
+            raise InputError(
+                f"dq must have the same shape as q {qb.shape[-1:] if single else qb.shape}, "
+                f"got {dqb.shape[-1:] if single_dq else dqb.shape}",
+                value=dq,
+                field="dq",
+            )
+        Jd = self._soa.jacobian_dot(qb, dqb, TOOL_FRAME)
+        return Jd[0] if single else Jd
+
+    # ------------------------------------------------------------------ inverse kinematics
+    @property
+    def ik_solver(self):
+        """The analytic (Pieper) IK of this arm, :class:`longarm.ik.pieper.PieperIK` (built once)."""
+        if self._ik is None:
+            from longarm.ik.pieper import PieperIK  # downstream module: imported on first use
+
+            self._ik = PieperIK(self)
+        return self._ik
+
+    def ik(
+        self,
+        T_world_tool: np.ndarray,
+        q2: float,
+        *,
+        q_ref: np.ndarray | None = None,
+        enforce_limits: bool = False,
+        residual: bool = True,
+        on_unreachable: str = "raise",
+    ):
+        """All eight analytic IK branches with joint 2 locked at ``q2``.
+
+        Args:
+            T_world_tool: tool pose (4, 4) or poses (N, 4, 4) [m].
+            q2: joint-2 angle [rad], one of :attr:`joint2_angles`.
+            q_ref: reference configuration (7,) or (N, 7) [rad] for the free angle at an exact
+                singularity (q1 with the wrist centre on the joint-1 axis, q5 with the wrist
+                aligned); default zeros.
+            enforce_limits: put NaN (reason ``OUTSIDE_LIMITS``) in slots outside the joint
+                position limits; by default they are kept and marked in ``within_limits``.
+            residual: compute the FK residual of every solution.
+            on_unreachable: ``"raise"`` (default): :class:`~longarm.errors.UnreachableError`
+                if a pose has no solution at all, saying why; ``"nan"``: return NaN slots.
+
+        Returns:
+            :class:`longarm.ik.pieper.IKResult` with ``q`` of shape (8, 7) or (N, 8, 7) [rad].
+        """
+        return self.ik_solver.solve(
+            T_world_tool,
+            q2,
+            q_ref=q_ref,
+            enforce_limits=enforce_limits,
+            residual=residual,
+            on_unreachable=on_unreachable,
+        )
+
+    def ik_path(
+        self,
+        T_world_tool: np.ndarray,
+        q2: float,
+        q_start: np.ndarray | str | None = None,
+        *,
+        max_step: float | None = None,
+        enforce_limits: bool = False,
+    ) -> np.ndarray:
+        """One continuous joint path (N, 7) [rad] through the poses (N, 4, 4).
+
+        Each step takes the IK solution nearest the previous one (largest single-joint move,
+        2 pi unwrapped). See :func:`longarm.ik.path_following.solve_path` for the arguments; use
+        :meth:`ik_path_result` for the branches taken, the steps and the singular samples.
+        """
+        return self.ik_path_result(
+            T_world_tool, q2, q_start, max_step=max_step, enforce_limits=enforce_limits
+        ).q
+
+    def ik_path_result(
+        self,
+        T_world_tool: np.ndarray,
+        q2: float,
+        q_start: np.ndarray | str | None = None,
+        *,
+        max_step: float | None = None,
+        enforce_limits: bool = False,
+    ):
+        """Like :meth:`ik_path`, returning a :class:`longarm.ik.path_following.IKPathResult`."""
+        from longarm.ik.path_following import DEFAULT_MAX_STEP, solve_path
+
+        return solve_path(
+            self.ik_solver,
+            T_world_tool,
+            q2,
+            q_start,
+            max_step=DEFAULT_MAX_STEP if max_step is None else max_step,
+            enforce_limits=enforce_limits,
+        )
+
+    def joint_trajectory(
+        self,
+        samples,
+        q2: float,
+        q_start: np.ndarray | str | None = None,
+        *,
+        max_step: float | None = None,
+    ):
+        """Joint trajectory (t, q, dq, ddq, dddq and a report) along a sampled tool path.
+
+        See :func:`longarm.trajectory.joint_trajectory.joint_trajectory`.
+        """
+        from longarm.trajectory.joint_trajectory import joint_trajectory
+
+        return joint_trajectory(self, samples, q2, q_start, max_step=max_step)
+
+    def __repr__(self) -> str:
+        src = self.urdf_path if self.urdf_path is not None else "<in memory>"
+        return f"LongArm({self.robot_data.name!r}, urdf={src})"

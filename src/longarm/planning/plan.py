@@ -1,0 +1,268 @@
+"""The job users run: waypoints -> B-spline tool path -> joint trajectory -> files.
+
+:func:`plan` does the work; :func:`write_outputs` writes ``trajectory.csv`` (a header naming
+every column), ``trajectory.npz`` (the same arrays), ``summary.json`` and the paper's figures,
+each atomically (temporary file, then rename), so an interrupted run never leaves a half-written
+file. With no waypoints it runs the paper's example (Eq. 7, 12 s, 1 ms, quartic, axis-angle,
+q2 = 0).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from longarm._util.io import atomic_write, atomic_write_text
+from longarm.errors import InputError, PathContinuityError, UnreachableError
+from longarm.kinematics.model import LongArm
+from longarm.path.tool_path import BSplinePath
+from longarm.trajectory.joint_trajectory import JointTrajectory
+from longarm.path.waypoints import Waypoint, WaypointsFile, paper_waypoints
+
+__all__ = ["CSV_COLUMNS", "PlanResult", "PlanSettings", "plan", "write_outputs"]
+
+#: Columns of trajectory.csv, in order (units in the README and summary.json).
+CSV_COLUMNS = (
+    "t x y z qw qx qy qz vx vy vz wx wy wz ax ay az".split()
+    + [f"q{j}" for j in range(1, 8)]
+    + [f"dq{j}" for j in range(1, 8)]
+    + [f"ddq{j}" for j in range(1, 8)]
+)
+#: Relative margin added to the time-scaling factor of ``fit_limits``.
+FIT_MARGIN = 1e-6
+
+_UNITS = {
+    "t": "s",
+    "x y z": "m (TCP position, world)",
+    "qw qx qy qz": "- (tool orientation quaternion, scalar first)",
+    "vx vy vz": "m/s",
+    "wx wy wz": "rad/s (tool angular velocity, world axes)",
+    "ax ay az": "m/s^2",
+    "q1..q7": "rad",
+    "dq1..dq7": "rad/s",
+    "ddq1..ddq7": "rad/s^2",
+}
+
+
+@dataclass(frozen=True)
+class PlanSettings:
+    """How to plan: the :class:`BSplinePath` options, the sampling and the locked joint 2.
+
+    Attributes:
+        duration: T_end [s]; dt: sampling step [s]; q2: joint-2 angle [rad];
+        through, orientation, degree: the path options; fit_limits: stretch the duration by
+        the uniform time scaling that meets every joint limit.
+    """
+
+    duration: float | None = 12.0
+    dt: float = 1e-3
+    q2: float = 0.0
+    through: bool = False
+    orientation: str = "axis-angle"
+    degree: int = 4
+    fit_limits: bool = False
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """A planned trajectory.
+
+    Attributes:
+        trajectory: the joint trajectory and its report.
+        path: the tool path.
+        waypoints: the targets.
+        settings: the settings used (``duration`` as planned, after any fit).
+        time_scale_applied: the duration factor applied by ``fit_limits`` (1.0 otherwise).
+    """
+
+    trajectory: JointTrajectory
+    path: BSplinePath
+    waypoints: tuple[Waypoint, ...]
+    settings: PlanSettings
+    time_scale_applied: float = 1.0
+
+
+def settings_from(
+    wf: WaypointsFile | None, **overrides: Any
+) -> tuple[tuple[Waypoint, ...], PlanSettings]:
+    """Waypoints and settings: the command line's ``overrides`` (None = not given) over the
+    file's values over the defaults (the paper's example)."""
+    base = PlanSettings()
+    if wf is None:
+        waypoints = tuple(paper_waypoints())
+    else:
+        waypoints = tuple(wf.waypoints)
+        base = replace(
+            base,
+            duration=wf.duration,
+            dt=wf.dt,
+            q2=base.q2 if wf.q2 is None else wf.q2,
+            through=wf.through,
+            orientation=wf.orientation,
+            degree=wf.degree,
+        )
+    given = {k: v for k, v in overrides.items() if v is not None}
+    return waypoints, replace(base, **given)
+
+
+def _check_waypoints_reachable(arm: LongArm, waypoints: tuple[Waypoint, ...], q2: float) -> None:
+    from longarm.geometry.rotations import quat_wxyz_to_matrix
+
+    for i, wp in enumerate(waypoints):
+        T = np.eye(4)
+        T[:3, :3] = quat_wxyz_to_matrix(wp.quat_wxyz)
+        T[:3, 3] = wp.position
+        try:
+            arm.ik(T, q2, residual=False)
+        except UnreachableError as exc:
+            raise UnreachableError(
+                f"waypoint {i} (position {np.round(wp.position, 4).tolist()} m): {exc}",
+                value=i,
+                field=f"waypoints[{i}]",
+            ) from None
+
+
+def _scaled(waypoints: tuple[Waypoint, ...], k: float) -> tuple[Waypoint, ...]:
+    return tuple(wp if wp.time is None else replace(wp, time=wp.time * k) for wp in waypoints)
+
+
+def plan(
+    waypoints: tuple[Waypoint, ...] | list[Waypoint] | None = None,
+    settings: PlanSettings | None = None,
+    *,
+    arm: LongArm | None = None,
+) -> PlanResult:
+    """Plan the tool path and the joint trajectory.
+
+    Args:
+        waypoints: the targets; ``None`` for the paper's Eq. 7.
+        settings: ``None`` for the paper's settings.
+        arm: the robot; ``None`` for the built-in long arm.
+
+    Raises:
+        UnreachableError: a waypoint (named) or a path sample (with its time) is out of reach.
+        PathContinuityError: the joint path would jump (sample, time, joint and size named).
+    """
+    arm = LongArm.load() if arm is None else arm
+    wps = tuple(paper_waypoints()) if waypoints is None else tuple(waypoints)
+    s = PlanSettings() if settings is None else settings
+    if not (isinstance(s.dt, int | float) and s.dt > 0):
+        raise InputError(
+            f"dt must be a positive time step [s], got {s.dt!r}", value=s.dt, field="dt"
+        )
+    _check_waypoints_reachable(arm, wps, s.q2)
+    result = _plan_once(arm, wps, s)
+    # the closed-form factor is exact for the continuous path; the margin keeps the peaks of the
+    # re-sampled one (other phases of the 1 ms grid) inside the limits too
+    k = result.trajectory.report.time_scale * (1.0 + FIT_MARGIN)
+    if s.fit_limits and result.trajectory.report.time_scale > 1.0:
+        duration = result.path.duration * k
+        result = _plan_once(arm, _scaled(wps, k), replace(s, duration=duration))
+        result = replace(result, time_scale_applied=k)
+    return result
+
+
+def _plan_once(arm: LongArm, wps: tuple[Waypoint, ...], s: PlanSettings) -> PlanResult:
+    path = BSplinePath(
+        wps, duration=s.duration, through=s.through, orientation=s.orientation, degree=s.degree
+    )
+    samples = path.sample(dt=s.dt)
+    try:
+        tr = arm.joint_trajectory(samples, s.q2)
+    except PathContinuityError as exc:
+        raise PathContinuityError(
+            f"at t = {samples.t[exc.sample]:.3f} s: {exc}",
+            sample=exc.sample,
+            joint=exc.joint,
+            step=exc.step,
+        ) from None
+    except UnreachableError as exc:
+        k = exc.value if isinstance(exc.value, int) else None
+        when = f"at t = {samples.t[k]:.3f} s: " if k is not None else ""
+        raise UnreachableError(f"{when}{exc}", value=exc.value, field=exc.field) from None
+    return PlanResult(
+        trajectory=tr, path=path, waypoints=wps, settings=replace(s, duration=path.duration)
+    )
+
+
+def _table(result: PlanResult) -> np.ndarray:
+    tr, smp = result.trajectory, result.trajectory.samples
+    return np.column_stack(
+        [
+            tr.t,
+            smp.position,
+            smp.quat_wxyz,
+            smp.velocity,
+            smp.angular_velocity,
+            smp.acceleration,
+            tr.q,
+            tr.dq,
+            tr.ddq,
+        ]
+    )
+
+
+def _arrays(result: PlanResult) -> dict[str, np.ndarray]:
+    """The npz content: the CSV's arrays, grouped (t (N,), position (N, 3), ..., ddq (N, 7))."""
+    tr, smp = result.trajectory, result.trajectory.samples
+    return {
+        "t": tr.t,
+        "position": smp.position,
+        "quat_wxyz": smp.quat_wxyz,
+        "velocity": smp.velocity,
+        "angular_velocity": smp.angular_velocity,
+        "acceleration": smp.acceleration,
+        "q": tr.q,
+        "dq": tr.dq,
+        "ddq": tr.ddq,
+    }
+
+
+def summary(result: PlanResult, files: list[Path] | None = None) -> dict[str, Any]:
+    """The JSON summary: settings, waypoints, the trajectory report, the files written."""
+    return {
+        "settings": asdict(result.settings),
+        "time_scale_applied": result.time_scale_applied,
+        "waypoints": [
+            {
+                "position_m": wp.position.tolist(),
+                "quat_wxyz": wp.quat_wxyz.tolist(),
+                "time_s": wp.time,
+            }
+            for wp in result.waypoints
+        ],
+        "columns": list(CSV_COLUMNS),
+        "units": _UNITS,
+        "report": result.trajectory.report.to_dict(),
+        "files": [p.name for p in files or []],
+    }
+
+
+def write_outputs(
+    result: PlanResult, out_dir: str | Path, *, plots: bool = True, progress=None
+) -> list[Path]:
+    """Write trajectory.csv, trajectory.npz, summary.json and (``plots``) Figs. 3-10 into
+    ``out_dir``, each atomically. Returns the paths written."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    table = _table(result)
+    files = [
+        atomic_write(
+            out / "trajectory.csv",
+            lambda fh: np.savetxt(
+                fh, table, delimiter=",", header=",".join(CSV_COLUMNS), comments="", fmt="%.17g"
+            ),
+        ),
+        atomic_write(out / "trajectory.npz", lambda fh: np.savez(fh, **_arrays(result))),
+    ]
+    if plots:
+        from longarm.viz.plots import write_figures
+
+        files += write_figures(result.trajectory, out, progress=progress)
+    text = json.dumps(summary(result, [*files, out / "summary.json"]), indent=2)
+    files.append(atomic_write_text(out / "summary.json", text))
+    return files

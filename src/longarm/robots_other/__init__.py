@@ -1,0 +1,1 @@
+"""longarm's robots_other layer."""

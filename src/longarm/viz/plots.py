@@ -1,0 +1,197 @@
+"""The paper's figures (Figs. 3-10) from a joint trajectory, as PNG files.
+
+- Fig. 3-5: TCP height z [m], vertical velocity vz [m/s], vertical acceleration az [m/s^2];
+- Fig. 6: the four quaternion elements (w, x, y, z) of the tool orientation;
+- Fig. 7: the orientation vector (the tool z axis in world axes) in 3D;
+- Fig. 8-10: joint positions [rad], velocities [rad/s], accelerations [rad/s^2].
+
+Where the Jacobian is near-singular the interval is shaded and annotated on the joint figures:
+the rates are plotted as computed, never clipped or smoothed. Files are written atomically
+(temporary file, then rename). Uses matplotlib's Agg backend (no display needed).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from longarm._util.io import atomic_write
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from longarm.trajectory.joint_trajectory import JointTrajectory
+
+__all__ = ["FIGURES", "figure", "write_figures"]
+
+_JOINT_COLOURS = (
+    "tab:blue",
+    "tab:orange",
+    "tab:green",
+    "tab:red",
+    "tab:purple",
+    "tab:brown",
+    "tab:pink",
+)
+
+
+def _new_figure(size=(8.0, 4.5)) -> Figure:
+    from matplotlib.figure import Figure  # no pyplot: no global state, no display
+
+    return Figure(figsize=size, dpi=110, layout="constrained")
+
+
+def _mark_singular(ax, tr: JointTrajectory) -> None:
+    rep = tr.report
+    if rep.near_singular_times is None:
+        return
+    t0, t1 = rep.near_singular_times
+    ax.axvspan(t0, t1, color="tab:red", alpha=0.12, lw=0, label="near-singular J")
+    wrist = next((s for s in rep.singularities if s.kind == "wrist"), None)
+    note = f"sigma_min(J) = {rep.sigma_min:.2g} at t = {rep.t_sigma_min:.2f} s"
+    if wrist is not None and wrist.spinning_joints:
+        spin = ", ".join(f"q{j}" for j, _ in wrist.spinning_joints)
+        note += f"\nwrist {wrist.distance:.2g} rad from alignment: {spin} spin up"
+    ax.text(
+        0.01, 0.98, note, transform=ax.transAxes, va="top", ha="left", fontsize=8, color="tab:red"
+    )
+
+
+def _time_series(
+    tr: JointTrajectory, y: np.ndarray, ylabel: str, title: str, labels=None
+) -> Figure:
+    fig = _new_figure()
+    ax = fig.add_subplot()
+    if y.ndim == 1:
+        ax.plot(tr.t, y, color="tab:blue", lw=1.4)
+    else:
+        for k in range(y.shape[1]):
+            ax.plot(
+                tr.t,
+                y[:, k],
+                lw=1.2,
+                label=labels[k] if labels else None,
+                color=_JOINT_COLOURS[k % 7],
+            )
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    if labels:
+        ax.legend(loc="best", fontsize=8, ncol=2)
+    return fig
+
+
+def _fig3(tr):
+    return _time_series(
+        tr,
+        tr.samples.position[:, 2],
+        "TCP height z [m]",
+        "Fig. 3: interpolation of the TCP height z",
+    )
+
+
+def _fig4(tr):
+    return _time_series(tr, tr.samples.velocity[:, 2], "vz [m/s]", "Fig. 4: TCP velocity in z")
+
+
+def _fig5(tr):
+    return _time_series(
+        tr, tr.samples.acceleration[:, 2], "az [m/s^2]", "Fig. 5: TCP acceleration in z"
+    )
+
+
+def _fig6(tr):
+    return _time_series(
+        tr,
+        tr.samples.quat_wxyz,
+        "quaternion element [-]",
+        "Fig. 6: the four quaternion elements of the tool orientation",
+        labels=["w", "x", "y", "z"],
+    )
+
+
+def _fig7(tr):
+    fig = _new_figure((6.0, 5.5))
+    ax = fig.add_subplot(projection="3d")
+    z_axis = tr.samples.R_world_tool[:, :, 2]
+    ax.plot(
+        z_axis[:, 0],
+        z_axis[:, 1],
+        z_axis[:, 2],
+        color="tab:blue",
+        lw=1.6,
+        label="tool z axis (world)",
+    )
+    ax.scatter(
+        *z_axis[0], color="tab:green", s=40, label=f"start {np.round(z_axis[0], 3).tolist()}"
+    )
+    ax.scatter(*z_axis[-1], color="tab:red", s=40, label=f"end {np.round(z_axis[-1], 3).tolist()}")
+    ax.set_xlabel("x [-]")
+    ax.set_ylabel("y [-]")
+    ax.set_zlabel("z [-]")
+    ax.set_xlim(-1, 1)
+    ax.set_ylim(-1, 1)
+    ax.set_zlim(-1, 1)
+    ax.set_title("Fig. 7: the orientation vector (tool z axis) in 3D")
+    ax.legend(loc="upper left", fontsize=8)
+    return fig
+
+
+def _joint_fig(tr, y, ylabel, title):
+    fig = _time_series(tr, y, ylabel, title, labels=[f"q{j + 1}" for j in range(7)])
+    _mark_singular(fig.axes[0], tr)
+    return fig
+
+
+def _fig8(tr):
+    return _joint_fig(
+        tr, tr.q, "joint position [rad]", f"Fig. 8: joint positions (q2 locked at {tr.q2:.4g} rad)"
+    )
+
+
+def _fig9(tr):
+    return _joint_fig(tr, tr.dq, "joint velocity [rad/s]", "Fig. 9: joint velocities")
+
+
+def _fig10(tr):
+    return _joint_fig(tr, tr.ddq, "joint acceleration [rad/s^2]", "Fig. 10: joint accelerations")
+
+
+#: File name -> figure builder, one per paper figure.
+FIGURES: dict[str, Callable[[JointTrajectory], Figure]] = {
+    "fig03_tcp_z.png": _fig3,
+    "fig04_tcp_vz.png": _fig4,
+    "fig05_tcp_az.png": _fig5,
+    "fig06_quaternion.png": _fig6,
+    "fig07_orientation_vector.png": _fig7,
+    "fig08_joint_positions.png": _fig8,
+    "fig09_joint_velocities.png": _fig9,
+    "fig10_joint_accelerations.png": _fig10,
+}
+
+
+def figure(name: str, tr: JointTrajectory) -> Figure:
+    """One figure by file name (a key of :data:`FIGURES`)."""
+    return FIGURES[name](tr)
+
+
+def _save_atomic(fig: Figure, path: Path) -> None:
+    atomic_write(path, lambda fh: fig.savefig(fh, format="png"))
+
+
+def write_figures(tr: JointTrajectory, out_dir: str | Path, *, progress=None) -> list[Path]:
+    """Write Figs. 3-10 as PNG files into ``out_dir``; returns their paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, build in FIGURES.items():
+        path = out / name
+        _save_atomic(build(tr), path)
+        paths.append(path)
+        if progress is not None:
+            progress.update()
+    return paths

@@ -1,0 +1,592 @@
+"""The robot and its tool path in meshcat: a loopback-only live viewer, and self-contained HTML.
+
+A :class:`Scene` is what meshcat is told to draw: the robot (any Pinocchio model with its
+visual geometry, loaded through ``pinocchio.visualize.MeshcatVisualizer``), the TCP path as a
+line, the targets as small triads, a triad on the tool frame, and the joint trajectory as a
+meshcat ``Animation`` that the browser plays (scrub-able and looping, from the "Animations"
+panel; no Python loop). Every command is recorded, in the order sent, as meshcat's server
+would keep it, so that the same scene can be
+
+* written as one HTML page that opens with no network access (:func:`export_html`; meshcat's
+  JavaScript is inlined, the commands are run synchronously on load), or
+* streamed to a live meshcat server bound to 127.0.0.1 only (:class:`Viewer`,
+  :func:`run_viewer`).
+
+Frames: node transforms are ``T_world_geom`` [m], as Pinocchio places each visual geometry
+(``pin.updateGeometryPlacements``); three.js quaternions are ``xyzw`` (converted in
+:mod:`longarm.geometry.rotations`). Animation frame ``k`` shows the trajectory at ``t[0] + k / fps``.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import webbrowser
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import meshcat
+import meshcat.geometry as mg
+import numpy as np
+import pinocchio as pin
+from meshcat.animation import Animation, AnimationClip, AnimationTrack
+from meshcat.path import Path as MeshcatPath
+from pinocchio.visualize import MeshcatVisualizer
+from pinocchio.visualize.meshcat_visualizer import applyScalingOnHomegeneousTransform
+
+from longarm._util.checks import as_finite_array, as_transform
+from longarm._util.io import atomic_write_text
+from longarm.viz.server import (
+    VIEW_DIRECTION,
+    CommandRecorder,
+    MeshcatClient,
+    MeshcatServer,
+    camera_fit,
+    static_html,
+)
+from longarm.errors import InputError, MeshcatServerError
+from longarm.kinematics.model import TOOL_FRAME, LongArm
+from longarm.geometry.rotations import matrix_to_quat_wxyz, quat_wxyz_to_matrix, quat_wxyz_to_xyzw
+from longarm.path.waypoints import Waypoint
+
+__all__ = [
+    "DEFAULT_FPS",
+    "AnimationFrames",
+    "MeshcatServerError",
+    "RobotVisual",
+    "Scene",
+    "Viewer",
+    "build_scene",
+    "export_html",
+    "frame_samples",
+    "robot_visual",
+    "run_viewer",
+]
+
+#: Animation frame rate [1/s]: 50 divides 1 kHz, so every frame lands on a trajectory sample.
+DEFAULT_FPS = 50.0
+MIN_FPS, MAX_FPS = 1.0, 240.0
+#: Most animation frames (keyframes of every node are sent to the browser).
+MAX_FRAMES = 36_000
+#: Most points drawn in the TCP path line (longer paths are decimated, ends kept).
+MAX_LINE_POINTS = 4000
+#: A frame this close to a sample (as a fraction of the step) takes the sample exactly.
+_ON_SAMPLE = 1e-9
+#: Reply timeout of the live server to one command [s].
+COMMAND_TIMEOUT_S = 30.0
+#: Node paths of what longarm draws besides the robot (under meshcat's root ``/meshcat``).
+OVERLAY = "longarm"
+TCP_PATH_NODE = f"{OVERLAY}/tcp_path"
+TARGETS_NODE = f"{OVERLAY}/targets"
+TOOL_NODE = f"{OVERLAY}/tool_frame"
+_VISUAL = pin.GeometryType.VISUAL
+
+
+# ---------------------------------------------------------------------------------------------
+# What to draw
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class RobotVisual:
+    """A robot as the viewer needs it.
+
+    Attributes:
+        model: Pinocchio kinematic model (any joints; ``q`` has ``model.nq`` columns).
+        visual_model: its visual geometry (primitives or meshes).
+        tool_frame: name of the model frame drawn as the tool triad, or ``None``.
+        name: meshcat node under which the robot is drawn (``/meshcat/<name>/visuals/...``).
+    """
+
+    model: pin.Model
+    visual_model: pin.GeometryModel
+    tool_frame: str | None = None
+    name: str = "robot"
+
+    def __post_init__(self) -> None:
+        if self.tool_frame is not None and not self.model.existFrame(self.tool_frame):
+            raise InputError(
+                f"tool_frame {self.tool_frame!r} is not a frame of model {self.model.name!r}",
+                value=self.tool_frame,
+                field="tool_frame",
+            )
+        if not self.name or "/" in self.name:
+            raise InputError(
+                f"name must be a non-empty node name without '/', got {self.name!r}",
+                value=self.name,
+                field="name",
+            )
+
+
+def robot_visual(robot: Any) -> RobotVisual:
+    """``robot`` as a :class:`RobotVisual`: one already, or a :class:`longarm.LongArm` (visual
+    geometry from its URDF text, tool frame ``tool``)."""
+    if isinstance(robot, RobotVisual):
+        return robot
+    if isinstance(robot, LongArm):
+        visual = pin.buildGeomFromUrdfString(robot.model, robot.urdf, _VISUAL)
+        return RobotVisual(robot.model, visual, TOOL_FRAME, robot.model.name or "long_arm")
+    raise InputError(
+        f"robot must be a LongArm or a RobotVisual, got {type(robot).__name__}",
+        value=robot,
+        field="robot",
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class AnimationFrames:
+    """The trajectory at the animation's frames.
+
+    Attributes:
+        fps: frames per second [1/s].
+        frame: (F,) frame numbers, ``0, 1, ...`` and a last, possibly fractional, one at the
+            end of the trajectory (so that the animation lasts exactly ``t[-1] - t[0]``).
+        t: (F,) the trajectory times shown [s], ``t[0] + frame / fps``.
+        q: (F, nq) configurations there, interpolated on the model's configuration space.
+    """
+
+    fps: float
+    frame: np.ndarray
+    t: np.ndarray
+    q: np.ndarray
+
+    @property
+    def duration(self) -> float:
+        """Length of the animation [s]."""
+        return float(self.frame[-1] / self.fps)
+
+
+def _check_fps(fps: Any) -> float:
+    if (
+        isinstance(fps, bool)
+        or not isinstance(fps, int | float | np.number)
+        or not MIN_FPS <= float(fps) <= MAX_FPS
+    ):
+        raise InputError(
+            f"fps must be a number in [{MIN_FPS:g}, {MAX_FPS:g}] [1/s], got {fps!r}",
+            value=fps,
+            field="fps",
+        )
+    return float(fps)
+
+
+def _check_trajectory(model: pin.Model, t: Any, q: Any) -> tuple[np.ndarray, np.ndarray]:
+    tt = as_finite_array(t, "t", shape=(None,))
+    if tt.size < 2:
+        raise InputError(f"t must hold at least 2 times [s], got {tt.size}", value=t, field="t")
+    bad = np.flatnonzero(np.diff(tt) <= 0)
+    if bad.size:
+        k = int(bad[0]) + 1
+        raise InputError(
+            f"t must be strictly increasing [s], got t[{k}] = {tt[k]:g} <= t[{k - 1}] = "
+            f"{tt[k - 1]:g}",
+            value=t,
+            field="t",
+        )
+    return tt, as_finite_array(q, "q", shape=(tt.size, model.nq))
+
+
+def frame_samples(model: pin.Model, t: Any, q: Any, fps: float = DEFAULT_FPS) -> AnimationFrames:
+    """Subsample a trajectory (t (N,) [s], q (N, nq) [rad, m]) to animation frames every
+    ``1 / fps`` [s], interpolating with ``pin.interpolate`` between samples (a frame that falls
+    on a sample takes it exactly)."""
+    fps = _check_fps(fps)
+    tt, qq = _check_trajectory(model, t, q)
+    span = float(tt[-1] - tt[0])
+    n_whole = int(np.floor(span * fps + 1e-9))
+    if n_whole > MAX_FRAMES:
+        raise InputError(
+            f"a {span:g} s trajectory at fps = {fps:g} makes {n_whole} animation frames "
+            f"(at most {MAX_FRAMES}): lower fps",
+            value=fps,
+            field="fps",
+        )
+    frame = np.arange(n_whole + 1, dtype=float)
+    if span * fps - n_whole > 1e-9:
+        frame = np.append(frame, span * fps)
+    t_frame = tt[0] + frame / fps
+    t_frame[-1] = tt[-1]
+    i = np.clip(np.searchsorted(tt, t_frame, side="right") - 1, 0, tt.size - 2)
+    u = (t_frame - tt[i]) / (tt[i + 1] - tt[i])
+    q_frame = np.empty((frame.size, model.nq))
+    for k, (ik, uk) in enumerate(zip(i, u, strict=True)):
+        if uk <= _ON_SAMPLE:
+            q_frame[k] = qq[ik]
+        elif uk >= 1.0 - _ON_SAMPLE:
+            q_frame[k] = qq[ik + 1]
+        else:
+            q_frame[k] = pin.interpolate(model, qq[ik], qq[ik + 1], float(uk))
+    return AnimationFrames(fps=fps, frame=frame, t=t_frame, q=q_frame)
+
+
+def _target_poses(targets: Any) -> np.ndarray:
+    """Targets as (M, 4, 4) ``T_world_target``: poses (4, 4) or (M, 4, 4), or a sequence of
+    waypoints (``position``, ``quat_wxyz``)."""
+    if targets is None or (isinstance(targets, Sequence) and len(targets) == 0):
+        return np.zeros((0, 4, 4))
+    if isinstance(targets, Sequence) and all(isinstance(w, Waypoint) for w in targets):
+        T = np.tile(np.eye(4), (len(targets), 1, 1))
+        T[:, :3, :3] = quat_wxyz_to_matrix(np.array([w.quat_wxyz for w in targets]))
+        T[:, :3, 3] = [w.position for w in targets]
+        return T
+    return as_transform(targets, "targets")[0]
+
+
+# ---------------------------------------------------------------------------------------------
+# The scene
+# ---------------------------------------------------------------------------------------------
+
+
+class Scene:
+    """A robot drawn in meshcat, and what was sent to draw it.
+
+    Args:
+        robot: a :class:`RobotVisual` or a :class:`longarm.LongArm`.
+        recorder: where the commands go (a :class:`~longarm.viz.server.CommandRecorder`,
+            which may forward them to a live server); default a recorder only.
+
+    Attributes:
+        robot: the :class:`RobotVisual`.
+        visualizer: the ``meshcat.Visualizer`` (root path ``/meshcat``).
+        pin_visualizer: Pinocchio's ``MeshcatVisualizer`` that loaded the geometry.
+        visual_nodes: ``{geometry name: meshcat node path}``, e.g.
+            ``"/meshcat/long_arm/visuals/link3_0"``.
+        frames: the :class:`AnimationFrames` of the last :meth:`animate`, or ``None``.
+    """
+
+    def __init__(self, robot: Any, *, recorder: CommandRecorder | None = None) -> None:
+        self.robot = robot_visual(robot)
+        self._recorder = recorder if recorder is not None else CommandRecorder()
+        self.visualizer = meshcat.Visualizer(window=self._recorder)
+        model, visual = self.robot.model, self.robot.visual_model
+        self.pin_visualizer = MeshcatVisualizer(model, None, visual)
+        self.pin_visualizer.initViewer(viewer=self.visualizer)
+        self.pin_visualizer.loadViewerModel(rootNodeName=self.robot.name)
+        root = self.visualizer.path.lower()
+        self.visual_nodes = {
+            g.name: f"{root}/{self.pin_visualizer.getViewerNodeName(g, _VISUAL)}"
+            for g in visual.geometryObjects
+        }
+        self._data = model.createData()
+        self._geom_data = visual.createData()
+        self.frames: AnimationFrames | None = None
+        self._scale = 1.0
+
+    # -- what was sent ----------------------------------------------------------------------
+
+    @property
+    def commands(self) -> list[dict[str, Any]]:
+        """Every command sent, lowered (``{"type": "set_object", "path": ..., ...}``)."""
+        return list(self._recorder.commands)
+
+    def html(self, title: str = "longarm") -> str:
+        """A self-contained HTML page of the scene (meshcat's JavaScript inlined, no network):
+        the scene as it stands, the animation playing and looping."""
+        return static_html(self._recorder.scene_blobs(), title)
+
+    @property
+    def recorder(self) -> CommandRecorder:
+        """Where the commands went: ``recorder.commands``, ``recorder.scene_blobs()``."""
+        return self._recorder
+
+    # -- placements -------------------------------------------------------------------------
+
+    def placements(self, q: Any) -> tuple[dict[str, np.ndarray], np.ndarray | None]:
+        """Placements for configurations q (F, nq): ``{node path: (F, 4, 4) T_world_geom}``
+        (``pin.updateGeometryPlacements``; a mesh scale is not in them: it is set once, by
+        :meth:`display`, and the animation leaves it alone) and ``T_world_tool`` (F, 4, 4), or
+        ``None`` without a tool frame."""
+        model, visual = self.robot.model, self.robot.visual_model
+        qq = as_finite_array(q, "q", shape=(None, model.nq))
+        out = {path: np.empty((qq.shape[0], 4, 4)) for path in self.visual_nodes.values()}
+        fid = model.getFrameId(self.robot.tool_frame) if self.robot.tool_frame else None
+        tool = np.empty((qq.shape[0], 4, 4)) if fid is not None else None
+        for k, qk in enumerate(qq):
+            pin.forwardKinematics(model, self._data, qk)
+            pin.updateGeometryPlacements(model, self._data, visual, self._geom_data)
+            for gid, g in enumerate(visual.geometryObjects):
+                out[self.visual_nodes[g.name]][k] = self._geom_data.oMg[gid].homogeneous
+            if tool is not None:
+                tool[k] = pin.updateFramePlacement(model, self._data, fid).homogeneous
+        return out, tool
+
+    # -- drawing ----------------------------------------------------------------------------
+
+    def display(self, q: Any) -> None:
+        """Place the robot (and the tool triad) at one configuration q (nq,), as Pinocchio's
+        ``MeshcatVisualizer.display`` does (mesh scale included)."""
+        nodes, tool = self.placements(np.reshape(as_finite_array(q, "q"), (1, -1)))
+        for g in self.robot.visual_model.geometryObjects:
+            path = self.visual_nodes[g.name]
+            T = applyScalingOnHomegeneousTransform(nodes[path][0], g.meshScale)
+            self.visualizer[path].set_transform(T)
+        if tool is not None:
+            self.visualizer[TOOL_NODE].set_transform(tool[0])
+
+    def frame_view(self, p_world: np.ndarray) -> None:
+        """Frame the points (K, 3) [m]: meshcat's camera always looks at the world origin (its
+        orbit centre), so choose its distance, and a lens shift (three.js ``camera.view``)
+        that centres the points on screen; scale the grid and the triads to the scene."""
+        p = np.asarray(p_world, dtype=float).reshape(-1, 3)
+        r = max(float(np.max(np.linalg.norm(p, axis=1))), 0.3)
+        self._scale = r
+        distance, shift = camera_fit(p, r)
+        X, Y, Z = distance * VIEW_DIRECTION
+        cam = self.visualizer["/Cameras/default/rotated/<object>"]
+        cam.set_property("position", [float(X), float(Z), float(-Y)])  # three.js y-up frame
+        cam.set_property("far", float(max(100.0, 4.0 * (distance + r))))
+        view = {"enabled": True, "fullWidth": 1, "fullHeight": 1, "width": 1, "height": 1}
+        cam.set_property("view", {**view, "offsetX": shift[0], "offsetY": shift[1]})
+        grid = np.diag([r / 5.0, r / 5.0, r / 5.0, 1.0])  # meshcat's grid is 20 m wide
+        self.visualizer["/Grid"].set_transform(grid)
+
+    def draw_tcp_path(self, p_world_tcp: Any, color: int = 0x00A0FF) -> None:
+        """The TCP path (N, 3) [m] as a line (decimated to at most ``MAX_LINE_POINTS``)."""
+        p = as_finite_array(p_world_tcp, "tcp_path", shape=(None, 3))
+        if p.shape[0] < 2:
+            raise InputError(
+                f"tcp_path needs at least 2 points, got {p.shape[0]}", value=p, field="tcp_path"
+            )
+        if p.shape[0] > MAX_LINE_POINTS:
+            keep = np.unique(np.linspace(0, p.shape[0] - 1, MAX_LINE_POINTS).round().astype(int))
+            p = p[keep]
+        line = mg.Line(mg.PointsGeometry(p.T.astype(np.float32)), mg.LineBasicMaterial(color=color))
+        self.visualizer[TCP_PATH_NODE].set_object(line)
+
+    def draw_targets(self, targets: Any) -> None:
+        """Each target pose ``T_world_target`` (M, 4, 4) [m], or waypoints, as a small triad
+        (x red, y green, z blue) with a dot at its origin."""
+        T = _target_poses(targets)
+        size = 0.06 * self._scale
+        self.visualizer[TARGETS_NODE].delete()
+        for i, Ti in enumerate(T):
+            node = self.visualizer[f"{TARGETS_NODE}/target_{i}"]
+            node["axes"].set_object(mg.triad(size))
+            node["dot"].set_object(mg.Sphere(0.08 * size), mg.MeshLambertMaterial(color=0xFFD000))
+            node.set_transform(Ti)
+
+    def draw_tool(self) -> None:
+        """A triad on the tool frame and a blue rod along its z axis (the approach)."""
+        if self.robot.tool_frame is None:
+            return
+        size = 0.1 * self._scale
+        node = self.visualizer[TOOL_NODE]
+        node["axes"].set_object(mg.triad(size))
+        rod = node["approach"]
+        rod.set_object(
+            mg.Cylinder(size, 0.04 * size), mg.MeshLambertMaterial(color=0x2060FF)
+        )  # three.js cylinders lie along y: turn y onto z, centre it at z = size / 2
+        R = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0.5 * size], [0, 0, 0, 1]])
+        rod.set_transform(R)
+
+    def animate(
+        self, t: Any, q: Any, *, fps: float = DEFAULT_FPS, loop: bool = True, play: bool = True
+    ) -> AnimationFrames:
+        """Send the joint trajectory as a meshcat ``Animation`` of every visual node and the
+        tool triad, keyframed at ``fps`` (between keyframes the browser interpolates).
+
+        Args:
+            t: (N,) strictly increasing times [s]; q: (N, nq) configurations.
+            fps: keyframes per second [1/s].
+            loop: repeat forever (else play once and hold the last frame).
+            play: start playing on load.
+        """
+        frames = frame_samples(self.robot.model, t, q, fps)
+        nodes, tool = self.placements(frames.q)
+        self._send_animation(frames, nodes, tool, loop=loop, play=play)
+        return frames
+
+    def _send_animation(
+        self,
+        frames: AnimationFrames,
+        nodes: dict[str, np.ndarray],
+        tool: np.ndarray | None,
+        *,
+        loop: bool,
+        play: bool,
+    ) -> None:
+        nodes = dict(nodes)
+        if tool is not None:
+            nodes[self.visualizer[TOOL_NODE].path.lower()] = tool
+        anim = Animation(default_framerate=frames.fps)
+        keys = frames.frame.tolist()
+        for path, T in nodes.items():
+            quat = matrix_to_quat_wxyz(T[:, :3, :3])
+            flip = np.cumprod(np.where(np.sum(quat[1:] * quat[:-1], axis=1) < 0, -1.0, 1.0))
+            quat[1:] *= flip[:, None]  # continuous in time (three.js slerps either way)
+            tracks = {
+                "position": AnimationTrack("position", "vector3", keys, T[:, :3, 3].tolist()),
+                "quaternion": AnimationTrack(
+                    "quaternion", "quaternion", keys, quat_wxyz_to_xyzw(quat).tolist()
+                ),
+            }
+            clip = AnimationClip(tracks=tracks, fps=frames.fps)
+            anim.clips[MeshcatPath(tuple(p for p in path.split("/") if p))] = clip
+        self.visualizer.set_animation(anim, play=bool(play), repetitions=np.inf if loop else 1)
+        self.frames = frames
+
+
+def build_scene(
+    robot: Any,
+    t: Any,
+    q: Any,
+    *,
+    tcp_path: Any = None,
+    targets: Any = None,
+    fps: float = DEFAULT_FPS,
+    loop: bool = True,
+    recorder: CommandRecorder | None = None,
+) -> Scene:
+    """The whole scene: robot at ``q[0]``, camera, TCP path, targets, tool triad, animation.
+
+    Args:
+        robot: :class:`longarm.LongArm` or :class:`RobotVisual`.
+        t: (N,) times [s]; q: (N, nq) joint trajectory [rad].
+        tcp_path: (N, 3) TCP positions [m] to draw (e.g. ``BSplinePath.sample().position``);
+            ``None``: the path the tool frame traces through q.
+        targets: (M, 4, 4) ``T_world_target`` or a sequence of :class:`longarm.Waypoint`.
+        fps: animation keyframes per second; loop: repeat forever.
+    """
+    visual = robot_visual(robot)  # check everything before anything is sent
+    frames = frame_samples(visual.model, t, q, fps)
+    T_targets = _target_poses(targets)
+    path = None if tcp_path is None else as_finite_array(tcp_path, "tcp_path", shape=(None, 3))
+    scene = Scene(visual, recorder=recorder)
+    nodes, tool = scene.placements(frames.q)
+    if path is None and tool is not None:
+        path = tool[:, :3, 3]
+    points = [T[:, :3, 3] for T in nodes.values()] + [T_targets[:, :3, 3]]
+    scene.frame_view(np.concatenate([*points, np.zeros((0, 3)) if path is None else path]))
+    if path is not None:
+        scene.draw_tcp_path(path)
+    scene.draw_targets(T_targets)
+    scene.draw_tool()
+    scene.display(frames.q[0])
+    scene._send_animation(frames, nodes, tool, loop=loop, play=True)
+    return scene
+
+
+def export_html(
+    path: str | os.PathLike[str],
+    robot: Any,
+    t: Any,
+    q: Any,
+    *,
+    tcp_path: Any = None,
+    targets: Any = None,
+    fps: float = DEFAULT_FPS,
+    loop: bool = True,
+    title: str | None = None,
+) -> Path:
+    """Write the animated scene (see :func:`build_scene`) as one self-contained HTML file that
+    opens in a browser with no network access; atomic (temporary file, then rename). No server
+    is started. Returns the path written."""
+    out = Path(path)
+    scene = build_scene(robot, t, q, tcp_path=tcp_path, targets=targets, fps=fps, loop=loop)
+    if not out.parent.is_dir():
+        raise InputError(f"directory {out.parent} does not exist", value=str(out), field="path")
+    atomic_write_text(out, scene.html(title or f"longarm: {scene.robot.name}"))
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# The live viewer
+# ---------------------------------------------------------------------------------------------
+
+
+class Viewer:
+    """A live meshcat session on 127.0.0.1: the server (a child process) and a client.
+
+    Use as a context manager (``with Viewer() as v: v.show(...)``) or call :meth:`close`; the
+    server is also stopped at interpreter exit, and stops itself if this process dies.
+
+    Args:
+        http_port: port of the web page (0: any free one).
+        timeout: seconds to wait for the server to start, and for each command's reply.
+    """
+
+    def __init__(self, *, http_port: int = 0, timeout: float = COMMAND_TIMEOUT_S) -> None:
+        self.server = MeshcatServer(http_port=http_port, timeout=timeout)
+        try:
+            self._client = MeshcatClient(self.server.zmq_url, timeout=timeout)
+        except BaseException:
+            self.server.close()
+            raise
+        self.scene: Scene | None = None
+
+    @property
+    def url(self) -> str:
+        """The page to open: ``http://127.0.0.1:PORT/static/``."""
+        return self.server.web_url
+
+    def show(self, robot: Any, t: Any, q: Any, **kwargs: Any) -> Scene:
+        """Replace what the server shows by :func:`build_scene` ``(robot, t, q, **kwargs)``."""
+        recorder = CommandRecorder(self._client.send, self.url)
+        meshcat.Visualizer(window=recorder).delete()
+        self.scene = build_scene(robot, t, q, recorder=recorder, **kwargs)
+        return self.scene
+
+    def close(self) -> None:
+        """Close the client and stop the server (safe to call more than once)."""
+        self._client.close()
+        self.server.close()
+
+    def __enter__(self) -> Viewer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def run_viewer(
+    robot: Any,
+    t: Any,
+    q: Any,
+    *,
+    tcp_path: Any = None,
+    targets: Any = None,
+    fps: float = DEFAULT_FPS,
+    open_browser: bool = False,
+    block: bool = True,
+    http_port: int = 0,
+) -> int:
+    """``longarm view``: serve the animated scene on 127.0.0.1, print the URL, and wait.
+
+    With ``block`` it returns on Ctrl-C (or SIGTERM / SIGHUP) with 0, or with 1 if the server
+    stopped on its own; without, it returns 0 as soon as the scene is sent (a smoke test). The
+    server and every process started are stopped before it returns.
+    """
+    restore: dict[int, Any] = {}
+
+    def interrupt(signum: int, _frame: object) -> None:
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    try:
+        for sig in (signal.SIGTERM, signal.SIGHUP):
+            restore[sig] = signal.signal(sig, interrupt)
+    except ValueError:  # not the main thread: Ctrl-C only
+        pass
+    try:
+        with Viewer(http_port=http_port) as viewer:
+            scene = viewer.show(robot, t, q, tcp_path=tcp_path, targets=targets, fps=fps)
+            duration = scene.frames.duration if scene.frames is not None else 0.0
+            print(
+                f"meshcat viewer: {viewer.url}  ({scene.robot.name}, {duration:.3g} s "
+                "animation, looping; Ctrl-C to stop)",
+                flush=True,
+            )
+            if open_browser:
+                webbrowser.open(viewer.url, new=2)
+            if not block:
+                return 0
+            status = viewer.server.wait()
+            print(f"the meshcat server stopped on its own (status {status})", file=sys.stderr)
+            return 1
+    except KeyboardInterrupt:  # the Viewer is closed (server stopped) on the way out
+        return 0
+    finally:
+        for sig, handler in restore.items():
+            signal.signal(sig, handler)
