@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from longarm import RobotDataError, load_robot_data
-from longarm.robot.data import default_robot_file, dh_chain
+from longarm.kinematics.dh import dh_chain
+from longarm.robot.data import default_robot_file
 
 ROBOT_FILE = default_robot_file()
 

@@ -147,7 +147,7 @@ def test_too_few_samples(arm):
 def test_block_solve_of_the_jacobian_matches_numpy(arm):
     """The 3x3-block solve, |J^-1|_F and Jdot dq of longarm.trajectory.rates against dense numpy."""
     from longarm.trajectory.rates import WristRates
-    from longarm.kinematics.model import TOOL_FRAME
+    from longarm.robot.urdf import TOOL_FRAME
     from longarm.trajectory.joint_trajectory import ARM_JOINTS, WRIST_JOINTS
 
     rng = np.random.default_rng(9)

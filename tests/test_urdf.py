@@ -11,7 +11,7 @@ import pytest
 import yourdfpy
 
 from longarm import load_robot_data, urdf_text, write_urdf
-from longarm.robot.data import dh_chain
+from longarm.kinematics.dh import dh_chain
 from longarm.robot.urdf import Primitive, default_urdf_file, link_primitives, mass_properties
 
 from .conftest import FK_TOL_M, FK_TOL_RAD

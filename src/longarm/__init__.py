@@ -19,7 +19,9 @@ from longarm.errors import (
 )
 from longarm.ik.pieper import BRANCH_LABELS, IKFailure, IKResult, Singularity
 from longarm.ik.path_following import IKPathResult
-from longarm.kinematics.model import TOOL_FRAME, WRIST_FRAME, LongArm, pose_error
+from longarm.geometry.se3 import pose_error
+from longarm.planning.arm import LongArm
+from longarm.robot.urdf import TOOL_FRAME, WRIST_FRAME
 from longarm.path.tool_path import BSplinePath, PathSamples
 from longarm.robot.data import DHRow, JointSpec, LinkBody, RobotData, load_robot_data
 from longarm.trajectory.joint_trajectory import JointTrajectory, LimitViolation, SingularApproach, TrajectoryReport

@@ -26,7 +26,8 @@ import numpy as np
 import pinocchio as pin
 
 from longarm.bench import best_of
-from longarm.kinematics.model import LongArm, pose_error
+from longarm.geometry.se3 import pose_error
+from longarm.planning.arm import LongArm
 
 __all__ = ["BenchRow", "main", "paper_path_poses"]
 

@@ -20,7 +20,8 @@ import argparse
 import numpy as np
 
 from longarm.bench import best_of
-from longarm.kinematics.model import LongArm, pose_error
+from longarm.geometry.se3 import pose_error
+from longarm.planning.arm import LongArm
 from longarm.path.tool_path import BSplinePath
 from longarm.path.waypoints import paper_waypoints
 

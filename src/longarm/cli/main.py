@@ -52,15 +52,14 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from longarm.kinematics.model import LongArm
+    from longarm.planning.arm import LongArm
     from longarm.kinematics.validation import (
         fk_three_way,
         format_fk_report,
-        format_ik_report,
         format_jacobian_report,
-        ik_round_trip,
         jacobian_check,
     )
+    from longarm.planning.validation import format_ik_report, ik_round_trip
 
     arm = LongArm.load(args.robot)
     progress = not args.quiet
@@ -85,7 +84,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 def _cmd_ik(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from longarm.kinematics.model import LongArm
+    from longarm.planning.arm import LongArm
 
     arm = LongArm.load(args.robot)
     if args.q is not None:
@@ -133,7 +132,7 @@ def _flag_names(bits: int) -> str:
 def _planned(args: argparse.Namespace):
     """Load the robot and the waypoints, and plan (shared by ``plan`` and ``view``)."""
     from longarm._util.progress import Progress
-    from longarm.kinematics.model import LongArm
+    from longarm.planning.arm import LongArm
     from longarm.planning.plan import plan, settings_from
     from longarm.path.waypoints import load_waypoints
 

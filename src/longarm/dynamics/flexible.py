@@ -41,7 +41,8 @@ import numpy as np
 import pinocchio as pin
 
 from longarm.errors import InputError, RobotDataError
-from longarm.kinematics.model import TOOL_FRAME, WRIST_FRAME, LongArm
+from longarm.planning.arm import LongArm
+from longarm.robot.urdf import TOOL_FRAME, WRIST_FRAME
 from longarm.robot.urdf import Primitive, link_primitives, mass_properties
 
 __all__ = [

@@ -33,7 +33,7 @@ from longarm.errors import InputError, LongArmError, SingularityError
 from longarm.dynamics.flexible import DEFAULT_DAMPING_RATIO, FlexibleArm, Modes
 from longarm.dynamics.simulation import CONTROLLERS, DEFAULT_BANDWIDTH_HZ, Gains, Simulation, simulate
 from longarm.path.lspb import LSPBPath
-from longarm.kinematics.model import LongArm
+from longarm.planning.arm import LongArm
 from longarm.path.tool_path import BSplinePath, PathSamples, paper_waypoints
 
 __all__ = [

@@ -31,10 +31,10 @@ import pinocchio as pin
 
 from longarm._util.checks import as_batch, as_transform
 from longarm.errors import InputError, RobotDataError, UnreachableError
-from longarm.kinematics.model import pose_error
+from longarm.geometry.se3 import pose_error
 
 if TYPE_CHECKING:
-    from longarm.kinematics.model import LongArm
+    from longarm.kinematics.model import ArmModel
 
 __all__ = [
     "BRANCH_LABELS",
@@ -154,7 +154,7 @@ class PieperIK:
     Lengths and theta offsets are free.
     """
 
-    def __init__(self, arm: LongArm) -> None:
+    def __init__(self, arm: ArmModel) -> None:
         self.arm = arm
         data = arm.robot_data
         dh = data.dh_array

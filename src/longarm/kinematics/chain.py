@@ -16,6 +16,10 @@ import numpy as np
 
 __all__ = [
     "CHUNK",
+    "Vec3",
+    "cross",
+    "jacobian_columns",
+    "jacobian_dot_columns",
     "ChainChunk",
     "SoAChain",
     "chunk_frames",
@@ -47,7 +51,8 @@ def _compose(R: list[Vec3], p: Vec3, P: np.ndarray) -> tuple[list[Vec3], Vec3]:
     ]
 
 
-def _cross(a: Vec3, b: Vec3) -> Vec3:
+def cross(a: Vec3, b: Vec3) -> Vec3:
+    """``a x b`` for 3-vectors given as lists of three floats or (m,) arrays."""
     return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
@@ -57,12 +62,14 @@ class ChainChunk:
 
     Attributes:
         z, p: per joint, its axis z_i and origin p_i in the world (lists of 3 vectors).
+        R: per joint, the rotation of its frame in the world (3 rows of 3 vectors).
         frames: per extra frame name, its rotation (3 rows of 3) and origin.
     """
 
     sl: slice
     z: list[Vec3]
     p: list[Vec3]
+    R: list[list[Vec3]]
     frames: dict[str, tuple[list[Vec3], Vec3]]
 
 
@@ -89,7 +96,7 @@ class SoAChain:
             c, s = np.cos(qc), np.sin(qc)
             R: list[Vec3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
             p: Vec3 = [0.0, 0.0, 0.0]
-            zs, ps, frames = [], [], {}
+            zs, ps, Rs, frames = [], [], [], {}
             for i, P in enumerate(self.placements):
                 R, p = _compose(R, p, P)
                 ci, si = c[i], s[i]
@@ -98,16 +105,31 @@ class SoAChain:
                     row[0], row[1] = ci * x + si * y, ci * y - si * x
                 zs.append([R[0][2], R[1][2], R[2][2]])
                 ps.append(list(p))
+                Rs.append(R)
                 for name, (parent, F) in self.frames.items():
                     if parent == i:
                         frames[name] = _compose(R, p, F)
-            yield ChainChunk(sl, zs, ps, frames)
+            yield ChainChunk(sl, zs, ps, Rs, frames)
 
     def frame(self, q: np.ndarray, name: str) -> np.ndarray:
         """``T_world_frame`` (N, 4, 4)."""
         out = np.empty((q.shape[0], 4, 4))
         for ch in self.chunks(q):
             _write_frame(out[ch.sl], ch, name)
+        return out
+
+    def joint_frames(self, q: np.ndarray) -> np.ndarray:
+        """``T_world_joint_i`` for every joint i (N, n_joints, 4, 4)."""
+        n_j = len(self.placements)
+        out = np.empty((q.shape[0], n_j, 4, 4))
+        for ch in self.chunks(q):
+            block = out[ch.sl]
+            block[:, :, 3] = (0.0, 0.0, 0.0, 1.0)
+            for i in range(n_j):
+                for r in range(3):
+                    for k in range(3):
+                        block[:, i, r, k] = ch.R[i][r][k]
+                    block[:, i, r, 3] = ch.p[i][r]
         return out
 
     def frame_position(self, q: np.ndarray, name: str) -> np.ndarray:
@@ -143,46 +165,61 @@ def _write_frame(block: np.ndarray, ch: ChainChunk, name: str) -> None:
         block[:, r, 3] = p[r]
 
 
-def _write_jacobian(block: np.ndarray, ch: ChainChunk, frame: str) -> None:
-    pt = ch.frames[frame][1]
-    for i, (z, p) in enumerate(zip(ch.z, ch.p, strict=True)):
-        v = _cross(z, [pt[0] - p[0], pt[1] - p[1], pt[2] - p[2]])
-        for r in range(3):
-            block[:, r, i] = v[r]
-            block[:, 3 + r, i] = z[r]
+def jacobian_columns(z: list[Vec3], p: list[Vec3], pt: Vec3) -> list[tuple[Vec3, Vec3]]:
+    """Per joint its Jacobian column ``(z_i x (pt - p_i), z_i)`` for the point ``pt``
+    (LOCAL_WORLD_ALIGNED: linear part, angular part; world axes)."""
+    return [(cross(zi, [pt[0] - pi[0], pt[1] - pi[1], pt[2] - pi[2]]), zi) for zi, pi in zip(z, p, strict=True)]
 
 
-def _write_jacobian_dot(block: np.ndarray, ch: ChainChunk, dq: np.ndarray, frame: str) -> None:
-    """d/dt of the Jacobian along dq (chunk, n_joints).
+def jacobian_dot_columns(
+    z: list[Vec3], p: list[Vec3], pt: Vec3, dq: list
+) -> list[tuple[Vec3, Vec3]]:
+    """Per joint the time derivative of its Jacobian column along the joint speeds ``dq``
+    (one float or (m,) array per joint) [1/s].
 
     Joint i's axis z_i and origin p_i move with the links upstream of it:
     ``dz_i = w_{i-1} x z_i`` and ``dp_i = sum_{j<i} dq_j z_j x (p_i - p_j)``, with
-    ``w_{i-1} = sum_{j<i} dq_j z_j``; the column ``[z_i x (p - p_i); z_i]`` differentiates to
-    ``[dz_i x (p - p_i) + z_i x (dp - dp_i); dz_i]``.
+    ``w_{i-1} = sum_{j<i} dq_j z_j``; the column ``[z_i x (pt - p_i); z_i]`` differentiates to
+    ``[dz_i x (pt - p_i) + z_i x (dpt - dp_i); dz_i]``. ``Jdot dq`` is ``sum_i dq_i`` times
+    these columns.
     """
-    d = dq.T
-    pt = ch.frames[frame][1]
-    arms = [[pt[r] - p[r] for r in range(3)] for p in ch.p]
+    arms = [[pt[r] - pi[r] for r in range(3)] for pi in p]
     w: Vec3 = [0.0, 0.0, 0.0]  # angular velocity of the link before joint i
     c: Vec3 = [0.0, 0.0, 0.0]  # sum_{j<i} dq_j z_j x p_j
     dzs, dps = [], []
-    dpt: Vec3 = [0.0, 0.0, 0.0]  # velocity of the frame's origin
-    for i, (z, p) in enumerate(zip(ch.z, ch.p, strict=True)):
-        dzs.append(_cross(w, z))
-        wp = _cross(w, p)
+    dpt: Vec3 = [0.0, 0.0, 0.0]  # velocity of the point
+    for i, (zi, pi) in enumerate(zip(z, p, strict=True)):
+        dzs.append(cross(w, zi))
+        wp = cross(w, pi)
         dps.append([wp[r] - c[r] for r in range(3)])
-        wz = [d[i] * z[r] for r in range(3)]
-        zxp = _cross(wz, p)
+        wz = [dq[i] * zi[r] for r in range(3)]
+        zxp = cross(wz, pi)
         w = [w[r] + wz[r] for r in range(3)]
         c = [c[r] + zxp[r] for r in range(3)]
-        va = _cross(wz, arms[i])
+        va = cross(wz, arms[i])
         dpt = [dpt[r] + va[r] for r in range(3)]
-    for i in range(len(ch.z)):
-        a = _cross(dzs[i], arms[i])
-        b = _cross(ch.z[i], [dpt[r] - dps[i][r] for r in range(3)])
+    out = []
+    for i in range(len(z)):
+        a = cross(dzs[i], arms[i])
+        b = cross(z[i], [dpt[r] - dps[i][r] for r in range(3)])
+        out.append(([a[r] + b[r] for r in range(3)], dzs[i]))
+    return out
+
+
+def _write_columns(block: np.ndarray, cols: list[tuple[Vec3, Vec3]]) -> None:
+    for i, (lin, ang) in enumerate(cols):
         for r in range(3):
-            block[:, r, i] = a[r] + b[r]
-            block[:, 3 + r, i] = dzs[i][r]
+            block[:, r, i] = lin[r]
+            block[:, 3 + r, i] = ang[r]
+
+
+def _write_jacobian(block: np.ndarray, ch: ChainChunk, frame: str) -> None:
+    _write_columns(block, jacobian_columns(ch.z, ch.p, ch.frames[frame][1]))
+
+
+def _write_jacobian_dot(block: np.ndarray, ch: ChainChunk, dq: np.ndarray, frame: str) -> None:
+    """d/dt of the Jacobian along dq (chunk, n_joints): :func:`jacobian_dot_columns`."""
+    _write_columns(block, jacobian_dot_columns(ch.z, ch.p, ch.frames[frame][1], list(dq.T)))
 
 
 def chunk_frames(chunks: list[ChainChunk], n: int, name: str) -> np.ndarray:

@@ -15,47 +15,33 @@ form: rows ``[v; omega]`` of the TCP, world axes, ``v`` the velocity of the TCP 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Self
 
 import numpy as np
 import pinocchio as pin
 
 from longarm._util.checks import as_batch
+from longarm.geometry.se3 import pose_error
 from longarm.kinematics.chain import ChainChunk, SoAChain, chunk_frames
 from longarm.errors import InputError, RobotDataError
 from longarm.robot.data import RobotData, load_robot_data
-from longarm.geometry.rotations import matrix_angle_between
-from longarm.robot.urdf import urdf_text
+from longarm.robot.urdf import TOOL_FRAME, WRIST_FRAME, urdf_text
 
 __all__ = [
     "TOOL_FRAME",
     "WRIST_FRAME",
+    "ArmModel",
     "BatchKinematics",
-    "LongArm",
     "pose_error",
 ]
-
-#: Name of the TCP frame in the URDF / Pinocchio model.
-TOOL_FRAME = "tool"
-#: Name of the wrist-centre frame (point A) in the URDF / Pinocchio model.
-WRIST_FRAME = "wrist_centre"
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: Batches up to this size are evaluated by Pinocchio one by one (faster than numpy for few).
 _PINOCCHIO_BATCH_MAX = 16
 
 
-def pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Distance between poses: position error [m] and rotation angle [rad], shape (...,).
-
-    Args:
-        T_a, T_b: homogeneous transforms (..., 4, 4).
-    """
-    dp = np.linalg.norm(T_a[..., :3, 3] - T_b[..., :3, 3], axis=-1)
-    return dp, matrix_angle_between(T_a[..., :3, :3], T_b[..., :3, :3])
-
-
 class BatchKinematics:
-    """The kinematic chain at a batch of configurations (see :meth:`LongArm.batch_kinematics`)."""
+    """The kinematic chain at a batch of configurations (see :meth:`ArmModel.batch_kinematics`)."""
 
     def __init__(self, chunk: ChainChunk, n: int) -> None:
         self._chunk, self.n = chunk, n
@@ -71,11 +57,12 @@ class BatchKinematics:
         return ch.z, ch.p, ch.frames
 
 
-class LongArm:
-    """The long arm: its data, its Pinocchio model, and batched kinematics.
+class ArmModel:
+    """The long arm's kinematic model: its data, its Pinocchio model, and batched kinematics.
 
     Build it with :meth:`load` (the robot in ``robots/long_arm``, through its committed URDF) or
     :meth:`from_data` (any :class:`~longarm.robot.data.RobotData`, URDF generated in memory).
+    :class:`longarm.LongArm` adds the IK, path following, trajectories and re-timing on top.
 
     Attributes:
         robot_data: the validated data file.
@@ -110,7 +97,6 @@ class LongArm:
                     path=urdf_path,
                     field=self.model.names[k],
                 )
-        self._ik = None
         self.tool_frame_id = self.model.getFrameId(TOOL_FRAME)
         self.wrist_frame_id = self.model.getFrameId(WRIST_FRAME)
         # The chain as plain arrays for the vectorised batch evaluation (longarm.kinematics.chain).
@@ -134,7 +120,7 @@ class LongArm:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def load(cls, robot: str | Path | None = None) -> LongArm:
+    def load(cls, robot: str | Path | None = None) -> Self:
         """Load a robot from its data file and the URDF beside it.
 
         Args:
@@ -149,7 +135,7 @@ class LongArm:
         return cls(robot_data, urdf_text(robot_data))
 
     @classmethod
-    def from_data(cls, robot_data: RobotData) -> LongArm:
+    def from_data(cls, robot_data: RobotData) -> Self:
         """Build the model from data, with the URDF generated in memory."""
         return cls(robot_data, urdf_text(robot_data))
 
@@ -193,32 +179,8 @@ class LongArm:
             q: joint angles (N, 7) or (7,) [rad]; a single q gives (7, 4, 4).
         """
         qb, single = self._q(q)
-        out = self._chain(qb)
+        out = self._soa.joint_frames(qb)
         return out[0] if single else out
-
-    def _chain(self, qb: np.ndarray) -> np.ndarray:
-        """``T_world_joint_i`` for all i (N, 7, 4, 4)."""
-        # T_i = T_{i-1} @ P_i @ Rz(q_i). The constant product is one GEMM over the stacked rows
-        # ((4N, 4) @ (4, 4)); Rz(q) only mixes columns 0 and 1.
-        n = qb.shape[0]
-        c, s = np.cos(qb), np.sin(qb)
-        out = np.empty((n, self.n_joints, 4, 4))
-        T = np.broadcast_to(self._joint_placements[0], (n, 4, 4))
-        for i in range(self.n_joints):
-            if i:
-                T = (T.reshape(-1, 4) @ self._joint_placements[i]).reshape(n, 4, 4)
-            Ti = out[:, i]
-            ci, si = c[:, i, None], s[:, i, None]
-            Ti[:, :, 0] = ci * T[:, :, 0] + si * T[:, :, 1]
-            Ti[:, :, 1] = ci * T[:, :, 1] - si * T[:, :, 0]
-            Ti[:, :, 2:] = T[:, :, 2:]
-            T = Ti
-        return out
-
-    def _frame(self, chain: np.ndarray, frame_id: int) -> np.ndarray:
-        parent, placement = self._frame_in_joint[frame_id]
-        n = chain.shape[0]
-        return (chain[:, parent - 1].reshape(-1, 4) @ placement).reshape(n, 4, 4)
 
     def fk(self, q: np.ndarray) -> np.ndarray:
         """Pose of the tool in the world, ``T_world_tool``.
@@ -240,6 +202,13 @@ class LongArm:
                 out[k] = self.data.oMf[self.tool_frame_id].homogeneous
             return out
         return self._soa.frame(qb, TOOL_FRAME)
+
+    def frame_pose(self, q: np.ndarray, frame: str) -> np.ndarray:
+        """Pose of a named frame (``"tool"`` or ``"wrist_centre"``) in the world, ``T_world_frame``
+        (4, 4) or (N, 4, 4) [m], for q (7,) or (N, 7) [rad]. Vectorised."""
+        qb, single = self._q(q)
+        T = self._soa.frame(qb, frame)
+        return T[0] if single else T
 
     def wrist_centre(self, q: np.ndarray) -> np.ndarray:
         """Position of point A (wrist centre) in the world, ``p_world_wrist`` (3,) or (N, 3) [m]."""
@@ -290,108 +259,6 @@ class LongArm:
         Jd = self._soa.jacobian_dot(qb, dqb, TOOL_FRAME)
         return Jd[0] if single else Jd
 
-    # ------------------------------------------------------------------ inverse kinematics
-    @property
-    def ik_solver(self):
-        """The analytic (Pieper) IK of this arm, :class:`longarm.ik.pieper.PieperIK` (built once)."""
-        if self._ik is None:
-            from longarm.ik.pieper import PieperIK  # downstream module: imported on first use
-
-            self._ik = PieperIK(self)
-        return self._ik
-
-    def ik(
-        self,
-        T_world_tool: np.ndarray,
-        q2: float,
-        *,
-        q_ref: np.ndarray | None = None,
-        enforce_limits: bool = False,
-        residual: bool = True,
-        on_unreachable: str = "raise",
-    ):
-        """All eight analytic IK branches with joint 2 locked at ``q2``.
-
-        Args:
-            T_world_tool: tool pose (4, 4) or poses (N, 4, 4) [m].
-            q2: joint-2 angle [rad], one of :attr:`joint2_angles`.
-            q_ref: reference configuration (7,) or (N, 7) [rad] for the free angle at an exact
-                singularity (q1 with the wrist centre on the joint-1 axis, q5 with the wrist
-                aligned); default zeros.
-            enforce_limits: put NaN (reason ``OUTSIDE_LIMITS``) in slots outside the joint
-                position limits; by default they are kept and marked in ``within_limits``.
-            residual: compute the FK residual of every solution.
-            on_unreachable: ``"raise"`` (default): :class:`~longarm.errors.UnreachableError`
-                if a pose has no solution at all, saying why; ``"nan"``: return NaN slots.
-
-        Returns:
-            :class:`longarm.ik.pieper.IKResult` with ``q`` of shape (8, 7) or (N, 8, 7) [rad].
-        """
-        return self.ik_solver.solve(
-            T_world_tool,
-            q2,
-            q_ref=q_ref,
-            enforce_limits=enforce_limits,
-            residual=residual,
-            on_unreachable=on_unreachable,
-        )
-
-    def ik_path(
-        self,
-        T_world_tool: np.ndarray,
-        q2: float,
-        q_start: np.ndarray | str | None = None,
-        *,
-        max_step: float | None = None,
-        enforce_limits: bool = False,
-    ) -> np.ndarray:
-        """One continuous joint path (N, 7) [rad] through the poses (N, 4, 4).
-
-        Each step takes the IK solution nearest the previous one (largest single-joint move,
-        2 pi unwrapped). See :func:`longarm.ik.path_following.solve_path` for the arguments; use
-        :meth:`ik_path_result` for the branches taken, the steps and the singular samples.
-        """
-        return self.ik_path_result(
-            T_world_tool, q2, q_start, max_step=max_step, enforce_limits=enforce_limits
-        ).q
-
-    def ik_path_result(
-        self,
-        T_world_tool: np.ndarray,
-        q2: float,
-        q_start: np.ndarray | str | None = None,
-        *,
-        max_step: float | None = None,
-        enforce_limits: bool = False,
-    ):
-        """Like :meth:`ik_path`, returning a :class:`longarm.ik.path_following.IKPathResult`."""
-        from longarm.ik.path_following import DEFAULT_MAX_STEP, solve_path
-
-        return solve_path(
-            self.ik_solver,
-            T_world_tool,
-            q2,
-            q_start,
-            max_step=DEFAULT_MAX_STEP if max_step is None else max_step,
-            enforce_limits=enforce_limits,
-        )
-
-    def joint_trajectory(
-        self,
-        samples,
-        q2: float,
-        q_start: np.ndarray | str | None = None,
-        *,
-        max_step: float | None = None,
-    ):
-        """Joint trajectory (t, q, dq, ddq, dddq and a report) along a sampled tool path.
-
-        See :func:`longarm.trajectory.joint_trajectory.joint_trajectory`.
-        """
-        from longarm.trajectory.joint_trajectory import joint_trajectory
-
-        return joint_trajectory(self, samples, q2, q_start, max_step=max_step)
-
     def __repr__(self) -> str:
         src = self.urdf_path if self.urdf_path is not None else "<in memory>"
-        return f"LongArm({self.robot_data.name!r}, urdf={src})"
+        return f"{type(self).__name__}({self.robot_data.name!r}, urdf={src})"

@@ -17,18 +17,17 @@ import numpy as np
 import pinocchio as pin
 
 from longarm._util.progress import Progress
-from longarm.kinematics.model import LongArm, pose_error
-from longarm.robot.data import dh_chain
+from longarm.geometry.se3 import pose_error
+from longarm.kinematics.model import ArmModel
+from longarm.robot.urdf import WRIST_FRAME
+from longarm.kinematics.dh import dh_chain
 
 __all__ = [
     "FKReport",
-    "IKReport",
     "JacobianReport",
     "fk_three_way",
     "format_fk_report",
-    "format_ik_report",
     "format_jacobian_report",
-    "ik_round_trip",
     "jacobian_check",
     "random_configurations",
     "twist_fd",
@@ -104,7 +103,7 @@ def random_configurations(
     return np.random.default_rng(seed).uniform(low, high, size=(n, 7))
 
 
-def _pinocchio_frames(arm: LongArm, q: np.ndarray) -> np.ndarray:
+def _pinocchio_frames(arm: ArmModel, q: np.ndarray) -> np.ndarray:
     """T_world_* by Pinocchio for one q: the 7 joint frames, the wrist centre, the tool (9, 4, 4)."""
     model, data = arm.model, arm.data
     pin.framesForwardKinematics(model, data, q)
@@ -114,7 +113,7 @@ def _pinocchio_frames(arm: LongArm, q: np.ndarray) -> np.ndarray:
     )
 
 
-def _dh_frames(arm: LongArm, q: np.ndarray) -> np.ndarray:
+def _dh_frames(arm: ArmModel, q: np.ndarray) -> np.ndarray:
     """The same nine frames from the product of DH matrices (n, 9, 4, 4)."""
     dh = dh_chain(arm.robot_data, q)
     out = np.empty((q.shape[0], 9, 4, 4))
@@ -131,7 +130,7 @@ def _dh_frames(arm: LongArm, q: np.ndarray) -> np.ndarray:
     return out
 
 
-def _yourdfpy_frames(arm: LongArm, q: np.ndarray, progress: Progress | None) -> np.ndarray:
+def _yourdfpy_frames(arm: ArmModel, q: np.ndarray, progress: Progress | None) -> np.ndarray:
     import yourdfpy
 
     robot = yourdfpy.URDF.load(io.StringIO(arm.urdf), build_scene_graph=True, load_meshes=False)
@@ -151,7 +150,7 @@ def _max_err(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float, np.ndarray
     return float(dp.max()), float(dr.max()), dp
 
 
-def fk_three_way(arm: LongArm, n: int = 300, seed: int = 0, *, progress: bool = False) -> FKReport:
+def fk_three_way(arm: ArmModel, n: int = 300, seed: int = 0, *, progress: bool = False) -> FKReport:
     """Compare DH-product, Pinocchio, yourdfpy and batch FK over ``n`` seeded configurations."""
     q = random_configurations(n, seed)
     dh = _dh_frames(arm, q)
@@ -164,7 +163,7 @@ def fk_three_way(arm: LongArm, n: int = 300, seed: int = 0, *, progress: bool = 
         ydf = _yourdfpy_frames(arm, q, bar)
     chain = arm.joint_frames(q)
     batch = np.concatenate(
-        [chain, arm._frame(chain, arm.wrist_frame_id)[:, None], arm.fk(q)[:, None]], axis=1
+        [chain, arm.frame_pose(q, WRIST_FRAME)[:, None], arm.fk(q)[:, None]], axis=1
     )
     p_m, p_r, dp = _max_err(pino, dh)
     y_m, y_r, _ = _max_err(ydf, dh)
@@ -192,7 +191,7 @@ def fk_three_way(arm: LongArm, n: int = 300, seed: int = 0, *, progress: bool = 
     )
 
 
-def twist_fd(arm: LongArm, q: np.ndarray, h: float = FD_STEP) -> np.ndarray:
+def twist_fd(arm: ArmModel, q: np.ndarray, h: float = FD_STEP) -> np.ndarray:
     """Jacobian (N, 6, 7) by central differences of the batch FK: ``v`` from positions,
     ``omega`` from ``log(R(q + h e_j) R(q - h e_j)^T) / 2h`` (world axes)."""
     n = q.shape[0]
@@ -208,7 +207,7 @@ def twist_fd(arm: LongArm, q: np.ndarray, h: float = FD_STEP) -> np.ndarray:
 
 
 def jacobian_check(
-    arm: LongArm, n: int = 200, seed: int = 1, *, progress: bool = False
+    arm: ArmModel, n: int = 200, seed: int = 1, *, progress: bool = False
 ) -> JacobianReport:
     """Jacobian and its time derivative vs central finite differences and vs Pinocchio."""
     rng = np.random.default_rng(seed)
@@ -268,113 +267,5 @@ def format_jacobian_report(r: JacobianReport) -> str:
             f"  Jdot vs finite differences : {r.jacobian_dot_fd:.2e}",
             f"  J    vs Pinocchio          : {r.jacobian_vs_pinocchio:.2e}",
             f"  Jdot vs Pinocchio          : {r.jacobian_dot_vs_pinocchio:.2e}",
-        ]
-    )
-
-
-@dataclass(frozen=True)
-class IKReport:
-    """FK/IK round trip: worst FK error of every returned solution, and what was seen.
-
-    Attributes:
-        n_random, n_path: poses checked (random configurations for every joint-2 angle; the
-            paper's path).
-        solutions: valid solutions checked.
-        worst_m, worst_rad: worst FK error of any solution [m], [rad].
-        generator_missed: random poses whose generating configuration was not among the
-            solutions (to 1e-8 rad, poses within 1e-4 of a singularity excepted).
-        singular: solutions flagged singular, by kind (shoulder, elbow, wrist).
-        path_max_step: largest single-joint move of the continuous path along the paper's path
-            [rad per sample]; ``path_switches`` its branch switches.
-    """
-
-    n_random: int
-    n_path: int
-    solutions: int
-    worst_m: float
-    worst_rad: float
-    generator_missed: int
-    singular: dict[str, int]
-    path_max_step: float
-    path_switches: int
-
-
-def ik_round_trip(
-    arm: LongArm, n: int = 20000, seed: int = 2, *, progress: bool = False
-) -> IKReport:
-    """Round trip FK -> IK -> FK over random configurations (every joint-2 angle) and the paper's
-    path, all branches, in chunks (progress shown)."""
-    from longarm.ik.pieper import Singularity, wrap_angle
-
-    rng = np.random.default_rng(seed)
-    worst_m = worst_rad = 0.0
-    solutions = missed = 0
-    singular = {"shoulder": 0, "elbow": 0, "wrist": 0}
-    chunk = 2000
-    angles = arm.joint2_angles
-
-    def account(T: np.ndarray, result) -> None:
-        nonlocal worst_m, worst_rad, solutions
-        valid = result.valid
-        dp, dr = pose_error(
-            arm.fk(result.q[valid]), np.broadcast_to(T[:, None], (*valid.shape, 4, 4))[valid]
-        )
-        worst_m, worst_rad = max(worst_m, float(dp.max())), max(worst_rad, float(dr.max()))
-        solutions += int(valid.sum())
-        flags = result.singularity[valid]
-        for name, bit in (
-            ("shoulder", Singularity.SHOULDER),
-            ("elbow", Singularity.ELBOW),
-            ("wrist", Singularity.WRIST),
-        ):
-            singular[name] += int(np.count_nonzero(flags & bit))
-
-    with Progress("IK: random poses", n, enabled=progress) as bar:
-        for start in range(0, n, chunk):
-            m = min(chunk, n - start)
-            q = rng.uniform(-np.pi, np.pi, size=(m, 7))
-            q2 = angles[(start // chunk) % len(angles)]
-            q[:, 1] = q2
-            T = arm.fk(q)
-            result = arm.ik(T, q2, on_unreachable="nan")
-            account(T, result)
-            d = np.abs(wrap_angle(result.q - q[:, None, :])).max(axis=-1)
-            gen = np.nanmin(np.where(np.isnan(d), np.inf, d), axis=1)
-            away = np.minimum(np.abs(np.cos(q[:, 5])), np.abs(np.cos(q[:, 3]))) > 1e-4
-            missed += int(np.count_nonzero((gen > 1e-8) & away))
-            bar.update(m)
-    from longarm.path.tool_path import BSplinePath
-    from longarm.path.waypoints import paper_waypoints
-
-    T_path = BSplinePath(paper_waypoints(), duration=12.0).sample(dt=1e-3).T_world_tool
-    with Progress("IK: paper path", 1, enabled=progress) as bar:
-        result = arm.ik(T_path, 0.0)
-        account(T_path, result)
-        path = arm.ik_path_result(T_path, 0.0)
-        bar.update()
-    return IKReport(
-        n_random=n,
-        n_path=T_path.shape[0],
-        solutions=solutions,
-        worst_m=worst_m,
-        worst_rad=worst_rad,
-        generator_missed=missed,
-        singular=singular,
-        path_max_step=float(path.step.max()),
-        path_switches=len(path.switches),
-    )
-
-
-def format_ik_report(r: IKReport) -> str:
-    """A short text report of the IK round trip."""
-    s = r.singular
-    return "\n".join(
-        [
-            f"Inverse kinematics, {r.n_random} random poses (all joint-2 angles) + {r.n_path} paper-path poses, all branches:",
-            f"  solutions checked        : {r.solutions}",
-            f"  worst FK error           : {r.worst_m:.2e} m  {r.worst_rad:.2e} rad",
-            f"  generator not recovered  : {r.generator_missed} (of the random poses away from singularities)",
-            f"  flagged singular         : shoulder {s['shoulder']}, elbow {s['elbow']}, wrist {s['wrist']} solutions",
-            f"  paper path, continuous   : largest joint step {r.path_max_step:.3g} rad/sample, {r.path_switches} branch switches",
         ]
     )

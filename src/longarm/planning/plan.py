@@ -18,7 +18,7 @@ import numpy as np
 
 from longarm._util.io import atomic_write, atomic_write_text
 from longarm.errors import InputError, PathContinuityError, UnreachableError
-from longarm.kinematics.model import LongArm
+from longarm.planning.arm import LongArm
 from longarm.path.tool_path import BSplinePath
 from longarm.trajectory.joint_trajectory import JointTrajectory
 from longarm.path.waypoints import Waypoint, WaypointsFile, paper_waypoints

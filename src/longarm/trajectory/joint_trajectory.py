@@ -22,13 +22,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from longarm.trajectory.rates import WristRates
 from longarm.errors import InputError
-from longarm.ik.path_following import DEFAULT_MAX_STEP
-from longarm.kinematics.model import TOOL_FRAME, pose_error
+from longarm.geometry.se3 import pose_error
+from longarm.ik.path_following import DEFAULT_MAX_STEP, solve_path
+from longarm.robot.urdf import TOOL_FRAME
+from longarm.trajectory.rates import WristRates
 
 if TYPE_CHECKING:
-    from longarm.kinematics.model import LongArm
+    from longarm.ik.pieper import PieperIK
+    from longarm.kinematics.model import ArmModel
     from longarm.path.tool_path import PathSamples
 
 __all__ = [
@@ -364,7 +366,7 @@ def _spinning(
     return tuple(out)
 
 
-def _singular_approaches(arm: LongArm, t, q, dq, p_wrist) -> tuple[SingularApproach, ...]:
+def _singular_approaches(arm: ArmModel, t, q, dq, p_wrist) -> tuple[SingularApproach, ...]:
     off = arm.robot_data.dh_array[:, 0]
     vel_lim = arm.robot_data.velocity_limits
     speed = np.abs(dq)
@@ -388,7 +390,8 @@ def _angle_to_singular(theta: np.ndarray) -> np.ndarray:
 
 
 def joint_trajectory(
-    arm: LongArm,
+    arm: ArmModel,
+    solver: PieperIK,
     samples: PathSamples,
     q2: float,
     q_start: np.ndarray | str | None = None,
@@ -398,6 +401,7 @@ def joint_trajectory(
     """Joint positions, velocities, accelerations and jerks along a sampled tool path.
 
     Args:
+        arm: the kinematic model; solver: its analytic IK.
         samples: the tool path (``BSplinePath.sample()`` or ``.at()``), world axes; needs at
             least 3 samples, increasing in time.
         q2: the locked joint-2 angle [rad], one of the robot's joint-2 angles.
@@ -418,7 +422,7 @@ def joint_trajectory(
     T = samples.T_world_tool
     if max_step is None:  # a jump guard that follows the sampling: see MAX_JOINT_RATE
         max_step = max(DEFAULT_MAX_STEP, min(1.0, MAX_JOINT_RATE * float(np.max(np.diff(t)))))
-    path = arm.ik_path_result(T, q2, q_start, max_step=max_step)
+    path = solve_path(solver, T, q2, q_start, max_step=max_step)
     q = path.q
     n = t.shape[0]
     kin = arm.batch_kinematics(q)  # one pass of the chain, as vectors of length N
@@ -479,7 +483,7 @@ def joint_trajectory(
         dq=dq,
         ddq=ddq,
         dddq=dddq,
-        q2=arm.ik_solver.check_q2(q2),
+        q2=solver.check_q2(q2),
         branch=path.branch,
         rates=rates,
         samples=samples,

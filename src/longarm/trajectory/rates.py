@@ -8,7 +8,9 @@ Private to :mod:`longarm.trajectory.joint_trajectory`. With the six free joints 
 with ``Jp`` the arm joints' Jacobian of point A and ``Ja``, ``Jw`` the angular blocks (the joint
 axes). So ``J x = [bv; bw]`` is two 3x3 solves: ``Jp x_a = bv + r x bw``, then
 ``Jw x_w = bw - Ja x_a``. Everything is computed entry by entry on vectors of length N
-(lists of arrays), from the chain evaluated once (:class:`longarm.kinematics.chain.ChainChunk`): no (N, 6, 6)
+(lists of arrays), from the chain evaluated once (:class:`longarm.kinematics.chain.ChainChunk`); its columns and their derivative are
+the chain kernel's (:func:`~longarm.kinematics.chain.jacobian_columns`,
+:func:`~longarm.kinematics.chain.jacobian_dot_columns`): no (N, 6, 6)
 matrices, no batched small matrix products. ``Jdot dq`` comes from the same recurrence as the
 Jacobian's derivative, without forming it.
 """
@@ -17,14 +19,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from longarm.kinematics.chain import Vec3, cross, jacobian_columns, jacobian_dot_columns
+
 __all__ = ["WristRates"]
 
-Vec3 = list  # three (N,) arrays (or floats)
 Mat3 = list  # three rows of Vec3
-
-
-def _cross(a: Vec3, b: Vec3) -> Vec3:
-    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
 def _sub(a: Vec3, b: Vec3) -> Vec3:
@@ -95,7 +94,7 @@ class WristRates:
         p_A = p[wrist[0]]  # the wrist axes meet at A
         self.r = _sub(p_tool, p_A)
         # columns -> rows: Jp[i][k] = (z_k x (p_A - p_k))_i, Ja, Jw[i][k] = z_k[i]
-        jp_cols = [_cross(z[k], _sub(p_A, p[k])) for k in arm]
+        jp_cols = [cross(z[k], _sub(p_A, p[k])) for k in arm]
         self.Jp = [[jp_cols[c][i] for c in range(3)] for i in range(3)]
         self.Ja = [[z[k][i] for k in arm] for i in range(3)]
         self.Jw = [[z[k][i] for k in wrist] for i in range(3)]
@@ -104,7 +103,7 @@ class WristRates:
 
     def solve(self, bv: Vec3, bw: Vec3) -> list[np.ndarray]:
         """x (6 arrays, arm joints then wrist joints) with ``J x = [bv; bw]``."""
-        x_a = _matvec(self.P, [bv[i] + c for i, c in enumerate(_cross(self.r, bw))])
+        x_a = _matvec(self.P, [bv[i] + c for i, c in enumerate(cross(self.r, bw))])
         ja = _matvec(self.Ja, x_a)
         x_w = _matvec(self.W, [bw[i] - ja[i] for i in range(3)])
         return [*x_a, *x_w]
@@ -128,13 +127,16 @@ class WristRates:
 
         pt = [pick(x) for x in self.p_tool]
         m = self._n if rows is None else len(rows)
+        cols = jacobian_columns(
+            [[pick(x) for x in self.z[k]] for k in order],
+            [[pick(x) for x in self.p[k]] for k in order],
+            pt,
+        )
         out = np.empty((m, 6, len(order)))
-        for c, k in enumerate(order):
-            zk = [pick(x) for x in self.z[k]]
-            v = _cross(zk, _sub(pt, [pick(x) for x in self.p[k]]))
+        for c, (lin, ang) in enumerate(cols):
             for i in range(3):
-                out[:, i, c] = v[i]
-                out[:, 3 + i, c] = zk[i]
+                out[:, i, c] = lin[i]
+                out[:, 3 + i, c] = ang[i]
         return out
 
     def bias(self, dq: list[np.ndarray]) -> tuple[Vec3, Vec3]:
@@ -145,25 +147,9 @@ class WristRates:
         ``dp_i = v`` of that origin; the column ``[z_i x (p - p_i); z_i]`` changes at
         ``[dz_i x (p - p_i) + z_i x (dp - dp_i); dz_i]``.
         """
-        pt = self.p_tool
-        w: Vec3 = [0.0, 0.0, 0.0]  # angular velocity of the link before joint i
-        c: Vec3 = [0.0, 0.0, 0.0]  # sum_{j<i} dq_j z_j x p_j
-        dzs, dps, arms = [], [], []
-        dpt: Vec3 = [0.0, 0.0, 0.0]  # TCP velocity
-        for i, (z, p) in enumerate(zip(self.z, self.p, strict=True)):
-            arm = _sub(pt, p)
-            dzs.append(_cross(w, z))
-            dps.append(_sub(_cross(w, p), c))
-            arms.append(arm)
-            wz = [dq[i] * z[r] for r in range(3)]
-            c = [c[r] + x for r, x in enumerate(_cross(wz, p))]
-            w = [w[r] + wz[r] for r in range(3)]
-            dpt = [dpt[r] + x for r, x in enumerate(_cross(wz, arm))]
         lin: Vec3 = [0.0, 0.0, 0.0]
         ang: Vec3 = [0.0, 0.0, 0.0]
-        for i, z in enumerate(self.z):
-            a = _cross(dzs[i], arms[i])
-            b = _cross(z, _sub(dpt, dps[i]))
-            lin = [lin[r] + dq[i] * (a[r] + b[r]) for r in range(3)]
-            ang = [ang[r] + dq[i] * dzs[i][r] for r in range(3)]
+        for i, (dv, dw) in enumerate(jacobian_dot_columns(self.z, self.p, self.p_tool, dq)):
+            lin = [lin[r] + dq[i] * dv[r] for r in range(3)]
+            ang = [ang[r] + dq[i] * dw[r] for r in range(3)]
         return lin, ang

@@ -48,7 +48,8 @@ from longarm.viz.server import (
     static_html,
 )
 from longarm.errors import InputError, MeshcatServerError
-from longarm.kinematics.model import TOOL_FRAME, LongArm
+from longarm.kinematics.model import ArmModel
+from longarm.robot.urdf import TOOL_FRAME
 from longarm.geometry.rotations import matrix_to_quat_wxyz, quat_wxyz_to_matrix, quat_wxyz_to_xyzw
 from longarm.path.waypoints import Waypoint
 
@@ -122,11 +123,11 @@ class RobotVisual:
 
 
 def robot_visual(robot: Any) -> RobotVisual:
-    """``robot`` as a :class:`RobotVisual`: one already, or a :class:`longarm.LongArm` (visual
+    """``robot`` as a :class:`RobotVisual`: one already, or a :class:`longarm.ArmModel` (visual
     geometry from its URDF text, tool frame ``tool``)."""
     if isinstance(robot, RobotVisual):
         return robot
-    if isinstance(robot, LongArm):
+    if isinstance(robot, ArmModel):
         visual = pin.buildGeomFromUrdfString(robot.model, robot.urdf, _VISUAL)
         return RobotVisual(robot.model, visual, TOOL_FRAME, robot.model.name or "long_arm")
     raise InputError(
@@ -244,7 +245,7 @@ class Scene:
     """A robot drawn in meshcat, and what was sent to draw it.
 
     Args:
-        robot: a :class:`RobotVisual` or a :class:`longarm.LongArm`.
+        robot: a :class:`RobotVisual` or a :class:`longarm.ArmModel`.
         recorder: where the commands go (a :class:`~longarm.viz.server.CommandRecorder`,
             which may forward them to a live server); default a recorder only.
 
@@ -443,7 +444,7 @@ def build_scene(
     """The whole scene: robot at ``q[0]``, camera, TCP path, targets, tool triad, animation.
 
     Args:
-        robot: :class:`longarm.LongArm` or :class:`RobotVisual`.
+        robot: :class:`longarm.ArmModel` or :class:`RobotVisual`.
         t: (N,) times [s]; q: (N, nq) joint trajectory [rad].
         tcp_path: (N, 3) TCP positions [m] to draw (e.g. ``BSplinePath.sample().position``);
             ``None``: the path the tool frame traces through q.

@@ -1,0 +1,127 @@
+"""The arm as users meet it: one object for kinematics, IK, path following and trajectories.
+
+:class:`LongArm` is a facade over the layers below it: the kinematic model
+(:class:`~longarm.kinematics.model.ArmModel`, which it extends), the analytic IK
+(:class:`~longarm.ik.pieper.PieperIK`), path following (:func:`~longarm.ik.path_following.solve_path`)
+and joint trajectories (:func:`~longarm.trajectory.joint_trajectory.joint_trajectory`). It adds
+no numerics of its own: every method forwards.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from longarm.ik.path_following import DEFAULT_MAX_STEP, IKPathResult, solve_path
+from longarm.ik.pieper import IKResult, PieperIK
+from longarm.kinematics.model import ArmModel
+from longarm.path.tool_path import PathSamples
+from longarm.trajectory.joint_trajectory import JointTrajectory, joint_trajectory
+
+__all__ = ["LongArm"]
+
+
+class LongArm(ArmModel):
+    """The long arm: its data, its Pinocchio model, batched kinematics, IK and trajectories.
+
+    Build it with :meth:`load` (the robot in ``robots/long_arm``) or :meth:`from_data` (any
+    :class:`~longarm.robot.data.RobotData`, URDF generated in memory). Kinematics (``fk``,
+    ``jacobian``, ``jacobian_dot``, ``wrist_centre``, ``batch_kinematics``) come from
+    :class:`~longarm.kinematics.model.ArmModel`.
+    """
+
+    _ik: PieperIK | None = None
+
+    @property
+    def ik_solver(self) -> PieperIK:
+        """The analytic (Pieper) IK of this arm, :class:`longarm.ik.pieper.PieperIK` (built once)."""
+        if self._ik is None:
+            self._ik = PieperIK(self)
+        return self._ik
+
+    def ik(
+        self,
+        T_world_tool: np.ndarray,
+        q2: float,
+        *,
+        q_ref: np.ndarray | None = None,
+        enforce_limits: bool = False,
+        residual: bool = True,
+        on_unreachable: str = "raise",
+    ) -> IKResult:
+        """All eight analytic IK branches with joint 2 locked at ``q2``.
+
+        Args:
+            T_world_tool: tool pose (4, 4) or poses (N, 4, 4) [m].
+            q2: joint-2 angle [rad], one of :attr:`joint2_angles`.
+            q_ref: reference configuration (7,) or (N, 7) [rad] for the free angle at an exact
+                singularity (q1 with the wrist centre on the joint-1 axis, q5 with the wrist
+                aligned); default zeros.
+            enforce_limits: put NaN (reason ``OUTSIDE_LIMITS``) in slots outside the joint
+                position limits; by default they are kept and marked in ``within_limits``.
+            residual: compute the FK residual of every solution.
+            on_unreachable: ``"raise"`` (default): :class:`~longarm.errors.UnreachableError`
+                if a pose has no solution at all, saying why; ``"nan"``: return NaN slots.
+
+        Returns:
+            :class:`longarm.ik.pieper.IKResult` with ``q`` of shape (8, 7) or (N, 8, 7) [rad].
+        """
+        return self.ik_solver.solve(
+            T_world_tool,
+            q2,
+            q_ref=q_ref,
+            enforce_limits=enforce_limits,
+            residual=residual,
+            on_unreachable=on_unreachable,
+        )
+
+    def ik_path(
+        self,
+        T_world_tool: np.ndarray,
+        q2: float,
+        q_start: np.ndarray | str | None = None,
+        *,
+        max_step: float | None = None,
+        enforce_limits: bool = False,
+    ) -> np.ndarray:
+        """One continuous joint path (N, 7) [rad] through the poses (N, 4, 4).
+
+        Each step takes the IK solution nearest the previous one (largest single-joint move,
+        2 pi unwrapped). See :func:`longarm.ik.path_following.solve_path` for the arguments; use
+        :meth:`ik_path_result` for the branches taken, the steps and the singular samples.
+        """
+        return self.ik_path_result(
+            T_world_tool, q2, q_start, max_step=max_step, enforce_limits=enforce_limits
+        ).q
+
+    def ik_path_result(
+        self,
+        T_world_tool: np.ndarray,
+        q2: float,
+        q_start: np.ndarray | str | None = None,
+        *,
+        max_step: float | None = None,
+        enforce_limits: bool = False,
+    ) -> IKPathResult:
+        """Like :meth:`ik_path`, returning a :class:`longarm.ik.path_following.IKPathResult`."""
+        return solve_path(
+            self.ik_solver,
+            T_world_tool,
+            q2,
+            q_start,
+            max_step=DEFAULT_MAX_STEP if max_step is None else max_step,
+            enforce_limits=enforce_limits,
+        )
+
+    def joint_trajectory(
+        self,
+        samples: PathSamples,
+        q2: float,
+        q_start: np.ndarray | str | None = None,
+        *,
+        max_step: float | None = None,
+    ) -> JointTrajectory:
+        """Joint trajectory (t, q, dq, ddq, dddq and a report) along a sampled tool path.
+
+        See :func:`longarm.trajectory.joint_trajectory.joint_trajectory`.
+        """
+        return joint_trajectory(self, self.ik_solver, samples, q2, q_start, max_step=max_step)
