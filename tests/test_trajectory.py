@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from longarm import BSplinePath, InputError, Waypoint, paper_waypoints
-from longarm.trajectory.joint_trajectory import FREE_JOINTS, time_scale_factor
+from longarm.trajectory.joint_trajectory import FREE_JOINTS
+from longarm.trajectory.report import time_scale_factor
 
 from .conftest import FK_TOL_M, FK_TOL_RAD
 
@@ -92,8 +93,10 @@ def test_paper_path_report_shows_the_wrist_singularity(paper_trajectory):
     p7 = next(v for v in rep.violations if v.joint == 7 and v.kind == "position")
     assert p7.peak > np.pi and p7.ratio == pytest.approx(p7.peak - np.pi)
     text = rep.format()
-    assert "NEAR-SINGULAR" in text and "joint 5 peaks at" in text and "LIMITS EXCEEDED" in text
+    assert "NEAR-SINGULAR" in text and "joint 5 peaks at" in text and "NOT FEASIBLE" in text
+    assert not rep.feasible and any("--retime" in a for a in rep.advice())
     summary = rep.to_dict()
+    assert summary["feasible"] is False and summary["near_singular_windows_s"]
     assert (
         summary["singularities"][0]["kind"] == "wrist" and summary["time_scale_to_meet_limits"] > 10
     )
@@ -140,7 +143,7 @@ def test_free_joints_exclude_joint_2():
 
 def test_too_few_samples(arm):
     samples = BSplinePath(paper_waypoints(), duration=12.0).at([0.0, 1.0])
-    with pytest.raises(InputError, match=r"samples\.t must be at least 3 increasing times"):
+    with pytest.raises(InputError, match=r"at least 3 samples at increasing times, got 2"):
         arm.joint_trajectory(samples, 0.0)
 
 
@@ -169,3 +172,25 @@ def test_block_solve_of_the_jacobian_matches_numpy(arm):
     lin, ang = rates.bias(list(dq.T))
     bias_ref = np.einsum("nij,nj->ni", arm.jacobian_dot(q, dq), dq)
     np.testing.assert_allclose(np.stack([*lin, *ang], axis=1), bias_ref, atol=1e-12)
+
+
+def test_near_singular_passages_are_reported_one_by_one():
+    from longarm.trajectory.report import windows
+
+    t = np.linspace(0.0, 20.0, 21)
+    mask = (t < 3.0) | ((t > 9.0) & (t < 12.0)) | (t > 18.0)
+    assert windows(t, mask) == ((0.0, 2.0), (10.0, 11.0), (19.0, 20.0))
+    assert windows(t, np.zeros(21, dtype=bool)) == ()
+
+
+def test_a_nan_rate_never_passes_a_limit_check():
+    from longarm.trajectory.report import rate_violations, time_scale_factor
+
+    t = np.linspace(0.0, 1.0, 5)
+    dq = np.zeros((5, 2))
+    dq[2, 1] = np.nan
+    (v,) = rate_violations(t, dq, np.ones(2), "velocity")
+    assert v.joint == 2 and np.isnan(v.peak) and v.t_peak == t[2]
+    lim = np.ones(2)
+    assert time_scale_factor(np.array([0.5, np.nan]), lim * 0, lim * 0, lim, lim, lim) == np.inf
+    assert time_scale_factor(np.array([0.5, np.inf]), lim * 0, lim * 0, lim, lim, lim) == np.inf

@@ -24,7 +24,8 @@ from longarm.planning.arm import LongArm
 from longarm.robot.urdf import TOOL_FRAME, WRIST_FRAME
 from longarm.path.tool_path import BSplinePath, PathSamples
 from longarm.robot.data import DHRow, JointSpec, LinkBody, RobotData, load_robot_data
-from longarm.trajectory.joint_trajectory import JointTrajectory, LimitViolation, SingularApproach, TrajectoryReport
+from longarm.trajectory.joint_trajectory import JointTrajectory
+from longarm.trajectory.report import LimitViolation, SingularApproach, TrajectoryReport
 from longarm.robot.urdf import urdf_text, write_urdf
 from longarm.path.waypoints import (
     Waypoint,

@@ -1,0 +1,410 @@
+"""The checks of a joint trajectory: limits, singular passages, branch switches.
+
+A :class:`TrajectoryReport` says the TCP error of FK(q) against the path, the peak joint rates
+against the robot's limits (which joint, when, by how much), the uniform time scaling that
+meets every limit, the smallest singular value of J and each near-singular passage, the nearest
+approach to each singularity and which joints spin up there, and any branch switch.
+``feasible`` is True only when every position, velocity, acceleration and jerk limit holds;
+when it is False, ``advice()`` says what would help. Nothing is clipped or smoothed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from longarm.robot.data import RobotData
+
+__all__ = [
+    "CLOSE_M",
+    "CLOSE_RAD",
+    "SIGMA_MIN_WARN",
+    "LimitViolation",
+    "SingularApproach",
+    "TrajectoryReport",
+    "advice",
+    "length_scale",
+    "position_violations",
+    "rate_violations",
+    "singular_approaches",
+    "time_scale_factor",
+]
+
+#: Approaches closer than these count as close to a singularity, and the joints that spin up
+#: there are named: angle to the singular configuration [rad], wrist centre to the axis [m].
+CLOSE_RAD = 0.1
+CLOSE_M = 0.5
+#: Smallest singular value of the 6x6 Jacobian below which the report calls it near-singular.
+#: J mixes [m/rad] and [1] entries; for the built-in arm its largest singular values are
+#: ~10 m/rad.
+SIGMA_MIN_WARN = 0.05
+#: The reach these absolute thresholds (CLOSE_M, SIGMA_MIN_WARN) were set for: the built-in
+#: arm's sum of DH lengths |a| + |d| [m]. Another arm's thresholds scale with its own reach.
+REFERENCE_REACH_M = 18.5
+#: A joint beyond its position limit by more than this is outside it [rad] (rounding).
+POSITION_TOL = 1e-12
+#: A joint "spins up" near a singularity when its peak speed there exceeds this many times its
+#: median speed along the whole trajectory (and its limit, or 0.05 rad/s, whichever is smaller).
+SPIN_UP_FACTOR = 5.0
+
+
+
+@dataclass(frozen=True)
+class LimitViolation:
+    """A joint rate beyond its limit.
+
+    Attributes:
+        joint: 1-based joint number.
+        kind: ``"position"`` [rad], ``"velocity"`` [rad/s], ``"acceleration"`` [rad/s^2] or
+            ``"jerk"`` [rad/s^3].
+        peak: the largest absolute value (for a position: the value farthest outside);
+            ``limit``: the robot's limit (the bound crossed); ``ratio``: peak / limit (for a
+            position: how far outside [rad]).
+        t_peak: when the peak happens [s]; ``t_first``, ``t_last``: the first and last time
+            the limit is exceeded [s].
+    """
+
+    joint: int
+    kind: str
+    peak: float
+    limit: float
+    ratio: float
+    t_peak: float
+    t_first: float
+    t_last: float
+
+    def __str__(self) -> str:
+        if self.kind == "position":
+            return (
+                f"joint {self.joint} position: reaches {self.peak:.4g} rad at t = {self.t_peak:.3f} s, "
+                f"{self.ratio:.3g} rad beyond its limit {self.limit:.4g} rad (outside from {self.t_first:.3f} to "
+                f"{self.t_last:.3f} s; the continuous path cannot be wrapped back into the limits)"
+            )
+        unit = {"velocity": "rad/s", "acceleration": "rad/s^2", "jerk": "rad/s^3"}[self.kind]
+        return (
+            f"joint {self.joint} {self.kind}: peak {self.peak:.4g} {unit} at t = {self.t_peak:.3f} s, "
+            f"{self.ratio:.3g}x the limit {self.limit:g} {unit} (exceeded from {self.t_first:.3f} to {self.t_last:.3f} s)"
+        )
+
+
+@dataclass(frozen=True)
+class SingularApproach:
+    """The nearest approach to one kind of singularity.
+
+    Attributes:
+        kind: ``"wrist"`` (joint 5 and 7 axes aligned; distance = |sin theta6|, shown as the
+            angle to alignment [rad]), ``"elbow"`` (arm stretched or folded; |sin theta4|) or
+            ``"shoulder"`` (wrist centre on the joint-1 axis; distance [m]).
+        distance: how close it comes (angle [rad] for wrist and elbow, [m] for the shoulder).
+        t: when [s].
+        spinning_joints: 1-based joints whose speed spikes there (see :data:`SPIN_UP_FACTOR`),
+            with their peak speed [rad/s] in that window; empty unless the approach is closer
+            than :data:`CLOSE_RAD` (wrist, elbow) or :data:`CLOSE_M` (shoulder).
+    """
+
+    kind: str
+    distance: float
+    t: float
+    spinning_joints: tuple[tuple[int, float], ...]
+
+    def __str__(self) -> str:
+        unit = "m" if self.kind == "shoulder" else "rad"
+        what = {
+            "wrist": "from joint 5/7 alignment",
+            "elbow": "from stretched/folded",
+            "shoulder": "from the joint-1 axis",
+        }
+        spin = (
+            ", ".join(f"joint {j} peaks at {v:.3g} rad/s" for j, v in self.spinning_joints)
+            or "no joint spins up"
+        )
+        return f"{self.kind}: closest at t = {self.t:.3f} s, {self.distance:.3g} {unit} {what[self.kind]}; {spin}"
+
+
+@dataclass(frozen=True)
+class TrajectoryReport:
+    """The checks of a joint trajectory (see the module docstring).
+
+    Per-joint arrays are (7,), joint 1 first. ``time_scale`` is the uniform duration factor
+    that meets every rate limit (1.0 when none is exceeded; ``inf`` when a rate is not finite):
+    the duration times it. ``near_singular_windows`` lists each passage where the smallest
+    singular value of J is below ``sigma_warn``, as ``(t_start, t_end)`` [s]. ``notes`` are
+    facts about how the trajectory was made (re-timing, self-motion at a singularity).
+    """
+
+    sigma_warn: float
+    tcp_error_m: float
+    tcp_error_rad: float
+    peak_dq: np.ndarray
+    peak_ddq: np.ndarray
+    peak_dddq: np.ndarray
+    t_peak_dq: np.ndarray
+    velocity_limits: np.ndarray
+    acceleration_limits: np.ndarray
+    jerk_limits: np.ndarray
+    violations: tuple[LimitViolation, ...]
+    time_scale: float
+    sigma_min: float
+    t_sigma_min: float
+    near_singular_windows: tuple[tuple[float, float], ...]
+    singularities: tuple[SingularApproach, ...]
+    branch_start: str
+    branch_switches: tuple[tuple[float, str, str], ...]
+    duration: float
+    n_samples: int
+    notes: tuple[str, ...] = ()
+
+    @property
+    def feasible(self) -> bool:
+        """True only when every position, velocity, acceleration and jerk limit holds at every
+        sample (a NaN or infinite rate never counts as within its limit)."""
+        return not self.violations
+
+    @property
+    def near_singular_times(self) -> tuple[float, float] | None:
+        """The span from the first near-singular passage's start to the last one's end [s], or
+        ``None``; :attr:`near_singular_windows` has each passage."""
+        w = self.near_singular_windows
+        return (w[0][0], w[-1][1]) if w else None
+
+    def advice(self) -> tuple[str, ...]:
+        """What to do when :attr:`feasible` is False: which limit, and which option would help."""
+        return advice(self)
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready summary."""
+        return {
+            "feasible": self.feasible,
+            "n_samples": self.n_samples,
+            "duration_s": self.duration,
+            "tcp_error_m": self.tcp_error_m,
+            "tcp_error_rad": self.tcp_error_rad,
+            "peak_dq_rad_s": self.peak_dq.tolist(),
+            "peak_ddq_rad_s2": self.peak_ddq.tolist(),
+            "peak_dddq_rad_s3": self.peak_dddq.tolist(),
+            "velocity_limits_rad_s": self.velocity_limits.tolist(),
+            "acceleration_limits_rad_s2": self.acceleration_limits.tolist(),
+            "jerk_limits_rad_s3": self.jerk_limits.tolist(),
+            "limit_violations": [v.__dict__ for v in self.violations],
+            "time_scale_to_meet_limits": self.time_scale,
+            "jacobian_sigma_min": self.sigma_min,
+            "jacobian_sigma_min_t_s": self.t_sigma_min,
+            "near_singular_windows_s": [list(w) for w in self.near_singular_windows],
+            "singularities": [
+                {
+                    "kind": s.kind,
+                    "distance": s.distance,
+                    "t_s": s.t,
+                    "spinning_joints": [list(j) for j in s.spinning_joints],
+                }
+                for s in self.singularities
+            ],
+            "branch_start": self.branch_start,
+            "branch_switches": [list(s) for s in self.branch_switches],
+            "notes": list(self.notes),
+            "advice": list(self.advice()),
+        }
+
+    def format(self) -> str:
+        """A short human-readable summary."""
+        lines = [
+            f"Joint trajectory: {self.n_samples} samples over {self.duration:.3f} s, branch {self.branch_start}",
+            f"  TCP error of FK(q) vs the path: {self.tcp_error_m:.2e} m, {self.tcp_error_rad:.2e} rad",
+            "  peak |dq|  [rad/s]  : " + " ".join(f"{x:8.3g}" for x in self.peak_dq),
+            "  limits     [rad/s]  : " + " ".join(f"{x:8.3g}" for x in self.velocity_limits),
+            "  peak |ddq| [rad/s^2]: " + " ".join(f"{x:8.3g}" for x in self.peak_ddq),
+            "  limits     [rad/s^2]: " + " ".join(f"{x:8.3g}" for x in self.acceleration_limits),
+            f"  smallest singular value of J: {self.sigma_min:.3g} at t = {self.t_sigma_min:.3f} s",
+        ]
+        lines += [
+            f"  NEAR-SINGULAR passage (sigma_min below {self.sigma_warn:.3g}) from {a:.3f} to {b:.3f} s"
+            for a, b in self.near_singular_windows
+        ]
+        lines += [f"  note: {n}" for n in self.notes]
+        lines += [f"  singularity {s}" for s in self.singularities]
+        if self.branch_switches:
+            lines += [
+                f"  branch switch at t = {t:.3f} s: {a} -> {b}" for t, a, b in self.branch_switches
+            ]
+        else:
+            lines.append("  no branch switch")
+        if self.violations:
+            lines.append(f"  NOT FEASIBLE: {len(self.violations)} limit(s) exceeded:")
+            lines += [f"    {v}" for v in self.violations]
+            lines.append(
+                f"  uniform time scaling that meets every rate limit (velocity, acceleration, jerk): duration x {self.time_scale:.4g}"
+            )
+            lines += [f"  to do: {a}" for a in self.advice()]
+        else:
+            lines.append(
+                "  feasible: every joint within its position, velocity, acceleration and jerk limits"
+            )
+        return "\n".join(lines)
+
+
+def time_scale_factor(
+    peak_dq: np.ndarray,
+    peak_ddq: np.ndarray,
+    peak_dddq: np.ndarray,
+    vel_lim: np.ndarray,
+    acc_lim: np.ndarray,
+    jerk_lim: np.ndarray,
+) -> float:
+    """Uniform duration factor meeting every limit, in closed form.
+
+    Stretching time by k divides velocities by k, accelerations by k^2 and jerks by k^3, so
+    ``k = max(1, max(dq/v), sqrt(max(ddq/a)), cbrt(max(dddq/j)))``; ``inf`` when a peak is not
+    finite.
+    """
+    rv = float(np.max(np.asarray(peak_dq) / vel_lim))
+    ra = float(np.max(np.asarray(peak_ddq) / acc_lim))
+    rj = float(np.max(np.asarray(peak_dddq) / jerk_lim))
+    if not all(math.isfinite(x) for x in (rv, ra, rj)):
+        return math.inf  # a NaN or infinite rate: no stretch meets the limits
+    return max(1.0, rv, math.sqrt(ra), rj ** (1.0 / 3.0))
+
+
+def rate_violations(
+    t: np.ndarray, values: np.ndarray, limits: np.ndarray, kind: str
+) -> list[LimitViolation]:
+    out = []
+    mag = np.abs(values)
+    for j in range(values.shape[1]):
+        over = np.flatnonzero(~(mag[:, j] <= limits[j]))  # NaN counts as over
+        if over.size:
+            bad = ~np.isfinite(mag[:, j])
+            k = int(np.flatnonzero(bad)[0]) if bad.any() else int(np.argmax(mag[:, j]))
+            out.append(
+                LimitViolation(
+                    joint=j + 1,
+                    kind=kind,
+                    peak=float(mag[k, j]),
+                    limit=float(limits[j]),
+                    ratio=float(mag[k, j] / limits[j]),
+                    t_peak=float(t[k]),
+                    t_first=float(t[over[0]]),
+                    t_last=float(t[over[-1]]),
+                )
+            )
+    return out
+
+
+def position_violations(
+    t: np.ndarray, q: np.ndarray, lower: np.ndarray, upper: np.ndarray
+) -> list[LimitViolation]:
+    out = []
+    for j in range(q.shape[1]):
+        above, below = q[:, j] - upper[j], lower[j] - q[:, j]
+        excess = np.maximum(above, below)
+        outside = np.flatnonzero(~(excess <= POSITION_TOL))  # NaN counts as outside
+        if outside.size:
+            bad = ~np.isfinite(excess)
+            k = int(np.flatnonzero(bad)[0]) if bad.any() else int(np.argmax(excess))
+            bound = upper[j] if above[k] >= below[k] else lower[j]
+            out.append(
+                LimitViolation(
+                    joint=j + 1,
+                    kind="position",
+                    peak=float(q[k, j]),
+                    limit=float(bound),
+                    ratio=float(excess[k]),
+                    t_peak=float(t[k]),
+                    t_first=float(t[outside[0]]),
+                    t_last=float(t[outside[-1]]),
+                )
+            )
+    return out
+
+
+def _spinning(
+    speed: np.ndarray, median: np.ndarray, k: int, vel_lim: np.ndarray
+) -> tuple[tuple[int, float], ...]:
+    """Joints whose speed (N, 7) [rad/s] spikes in a window around sample k."""
+    n = speed.shape[0]
+    half = max(int(0.025 * n), 5)  # a window of 5 % of the motion
+    w = slice(max(k - half, 0), min(k + half + 1, n))
+    peak = speed[w].max(axis=0)
+    floor = np.minimum(vel_lim, 0.05)
+    out = [
+        (j + 1, float(peak[j]))
+        for j in range(speed.shape[1])
+        if peak[j] > SPIN_UP_FACTOR * median[j] and peak[j] > floor[j]
+    ]
+    return tuple(out)
+
+
+def singular_approaches(
+    robot: RobotData, t: np.ndarray, q: np.ndarray, dq: np.ndarray, p_wrist: np.ndarray
+) -> tuple[SingularApproach, ...]:
+    off = robot.dh_array[:, 0]
+    vel_lim = robot.velocity_limits
+    close_m = CLOSE_M * length_scale(robot)
+    speed = np.abs(dq)
+    median = np.median(speed, axis=0)
+    out = []
+    r = np.hypot(p_wrist[:, 0], p_wrist[:, 1])
+    for kind, dist, close in (
+        ("wrist", _angle_to_singular(q[:, 5] + off[5]), CLOSE_RAD),
+        ("elbow", _angle_to_singular(q[:, 3] + off[3]), CLOSE_RAD),
+        ("shoulder", r, close_m),
+    ):
+        k = int(np.argmin(dist))
+        spinning = _spinning(speed, median, k, vel_lim) if dist[k] < close else ()
+        out.append(SingularApproach(kind, float(dist[k]), float(t[k]), spinning))
+    return tuple(out)
+
+
+def _angle_to_singular(theta: np.ndarray) -> np.ndarray:
+    """Angle from theta to the nearest multiple of pi (where sin(theta) = 0) [rad]."""
+    return np.arcsin(np.clip(np.abs(np.sin(theta)), 0.0, 1.0))
+
+
+
+
+def length_scale(robot: RobotData) -> float:
+    """The robot's reach over :data:`REFERENCE_REACH_M` (1.0 for the built-in arm): the factor
+    that scales the absolute distance thresholds [1]."""
+    reach = float(sum(abs(r.a) + abs(r.d) for r in robot.dh))
+    return reach / REFERENCE_REACH_M if reach > 0 else 1.0
+
+
+def windows(t: np.ndarray, mask: np.ndarray) -> tuple[tuple[float, float], ...]:
+    """The runs of consecutive True samples of ``mask`` (N,) as ``(t_start, t_end)`` [s]."""
+    idx = np.flatnonzero(mask)
+    if idx.size == 0:
+        return ()
+    breaks = np.flatnonzero(np.diff(idx) > 1)
+    starts = np.concatenate([[idx[0]], idx[breaks + 1]])
+    ends = np.concatenate([idx[breaks], [idx[-1]]])
+    return tuple((float(t[a]), float(t[b])) for a, b in zip(starts, ends, strict=True))
+
+
+def advice(report: TrajectoryReport) -> tuple[str, ...]:
+    """What would make an infeasible trajectory feasible, from the kinds of limit exceeded."""
+    if report.feasible:
+        return ()
+    kinds = {v.kind for v in report.violations}
+    out = []
+    rates = sorted(kinds - {"position"})
+    if rates:
+        out.append(
+            f"{', '.join(rates)} limits: re-time the path (`longarm plan --retime`, "
+            "`arm.retime(path, q2)`) for the fastest motion within every limit, or stretch it "
+            f"uniformly by x{report.time_scale:.4g} (`--fit-limits`)"
+        )
+    if "position" in kinds:
+        joints = sorted({v.joint for v in report.violations if v.kind == "position"})
+        out.append(
+            f"position limits of joint(s) {', '.join(map(str, joints))}: no timing helps; try "
+            "another start branch (`q_start`), the SO(3) orientation (`--orientation so3`), "
+            "or another joint-2 angle (`--q2`)"
+        )
+    if report.near_singular_windows:
+        out.append(
+            "the path passes near a singularity: moving a waypoint away from it, or the SO(3) "
+            "orientation, lowers the wrist rates there"
+        )
+    return tuple(out)
