@@ -194,3 +194,40 @@ def test_a_nan_rate_never_passes_a_limit_check():
     lim = np.ones(2)
     assert time_scale_factor(np.array([0.5, np.nan]), lim * 0, lim * 0, lim, lim, lim) == np.inf
     assert time_scale_factor(np.array([0.5, np.inf]), lim * 0, lim * 0, lim, lim, lim) == np.inf
+
+
+#: A 1 ms central difference of a smooth joint path matches the analytic rate to this [rad/s].
+FD_SINGULAR_PATH_TOL = 1e-6
+
+
+def _fd_mismatch(tr):
+    fd = np.gradient(tr.q, tr.t, axis=0, edge_order=2)
+    return np.abs(fd - tr.dq).max(axis=0)
+
+
+@pytest.mark.parametrize("orientation", ["axis-angle", "so3"])
+def test_crane_move_on_the_joint1_axis_has_finite_rates(arm, orientation):
+    """Vertical move with the tool pointing down above the column: the wrist centre stays on the
+    joint-1 axis, q1 is free (held by the IK), so its rate is zero and every rate is d/dt of q."""
+    down = [0.0, 1.0, 0.0, 0.0]
+    wps = [Waypoint([0.0, 0.0, 8.0], down), Waypoint([0.0, 0.0, 11.0], down)]
+    tr = arm.joint_trajectory(BSplinePath(wps, 10.0, orientation=orientation).sample(1e-3), 0.0)
+    assert np.all(np.isfinite(tr.dq)) and np.all(tr.dq[:, 0] == 0.0)
+    assert _fd_mismatch(tr).max() < FD_SINGULAR_PATH_TOL
+    assert tr.report.time_scale < 10.0
+
+
+@pytest.mark.parametrize("orientation", ["axis-angle", "so3"])
+def test_path_on_the_wrist_singularity_has_rates_that_are_derivatives(arm, orientation):
+    """Tool axis along joint 5's axis (normal to the arm plane) on a move in the arm plane: the
+    wrist is singular throughout; q5 is held, so dq5 = 0, and dq7 is d/dt of q7."""
+    from longarm.geometry.rotations import matrix_to_quat_wxyz
+
+    q0 = np.array([0.3, 0.0, 0.4, -0.6, 0.2, -np.pi / 2, 0.1])  # theta6 = q6 + pi/2 = 0
+    T0 = arm.fk(q0)
+    quat = matrix_to_quat_wxyz(T0[:3, :3])
+    wps = [Waypoint(T0[:3, 3], quat), Waypoint(T0[:3, 3] + [0.0, 0.0, 1.0], quat)]
+    path = BSplinePath(wps, 10.0, orientation=orientation)
+    tr = arm.joint_trajectory(path.sample(1e-3), 0.0, q_start=q0)
+    assert np.all(tr.dq[:, 4] == 0.0)
+    assert _fd_mismatch(tr).max() < FD_SINGULAR_PATH_TOL

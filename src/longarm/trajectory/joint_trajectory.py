@@ -57,6 +57,12 @@ FREE_JOINTS = (0, 2, 3, 4, 5, 6)
 #: The arm joints (1, 3, 4) and the wrist joints (5, 6, 7, axes meeting at the wrist centre).
 ARM_JOINTS = (0, 2, 3)
 WRIST_JOINTS = (4, 5, 6)
+#: Where the IK holds a free angle (it takes it from its reference, see
+#: :mod:`longarm.ik.pieper`): |sin theta6| below this (wrist, q5 free) and the wrist centre this
+#: close to the joint-1 axis (shoulder, q1 free; [m], scaled by the robot's reach). There the
+#: free angle's rate is zero and the other joints' rates solve the remaining equations.
+WRIST_LOCK_SIN = 1e-13
+SHOULDER_LOCK_M = 1e-13
 #: Joint speed above which a step between samples counts as a jump, not motion [rad/s]: with
 #: coarse sampling the allowed step grows with dt (from ik_path's 0.2 rad, up to 1 rad).
 MAX_JOINT_RATE = 100.0
@@ -182,6 +188,8 @@ def joint_rates(
         for col, j in enumerate(FREE_JOINTS):
             ddq[:, j] = x[col]
         inv_frobenius = rates.inverse_frobenius()
+    p_wrist = np.stack(p[WRIST_JOINTS[0]], axis=1)
+    _free_angle_rates(arm, rates, q, p_wrist, samples, dq, ddq)
     return JointRates(
         q=q,
         dq=dq,
@@ -190,8 +198,58 @@ def joint_rates(
         rates=rates,
         T_world_tool=kin.T_world_tool(),
         inverse_frobenius=inv_frobenius,
-        p_wrist=np.stack(p[WRIST_JOINTS[0]], axis=1),
+        p_wrist=p_wrist,
     )
+
+
+def _free_angle_rates(
+    arm: ArmModel,
+    rates: WristRates,
+    q: np.ndarray,
+    p_wrist: np.ndarray,
+    samples: PathSamples,
+    dq: np.ndarray,
+    ddq: np.ndarray,
+) -> None:
+    """At samples where the IK holds a free angle, its rate is zero and the other joints solve
+    the twist by least squares (the system is consistent there); dq, ddq are fixed in place."""
+    off6 = arm.robot_data.dh_array[5, 0]
+    wrist = np.abs(np.sin(q[:, 5] + off6)) < WRIST_LOCK_SIN
+    shoulder = np.hypot(p_wrist[:, 0], p_wrist[:, 1]) < SHOULDER_LOCK_M * length_scale(
+        arm.robot_data
+    )
+    rows = np.flatnonzero(wrist | shoulder)
+    if rows.size == 0:
+        return
+    J = rates.jacobian(FREE_JOINTS, rows)
+    twist = np.concatenate([samples.velocity[rows], samples.angular_velocity[rows]], axis=1)
+    accel = np.concatenate(
+        [samples.acceleration[rows], samples.angular_acceleration[rows]], axis=1
+    )
+    free_cols = np.array(FREE_JOINTS)
+    for k, row in enumerate(rows):
+        keep = [
+            c
+            for c, j in enumerate(FREE_JOINTS)
+            if not (wrist[row] and j == 4) and not (shoulder[row] and j == 0)
+        ]
+        Jk = J[k][:, keep]
+        x = np.linalg.lstsq(Jk, twist[k], rcond=None)[0]
+        dq[row, free_cols] = 0.0
+        dq[row, free_cols[keep]] = x
+    # Jdot dq with the corrected speeds, then the accelerations the same way
+    lin, ang = rates.bias([dq[:, j] for j in range(7)])
+    bias = np.stack([*lin, *ang], axis=1)[rows] if np.ndim(lin[0]) else None
+    for k, row in enumerate(rows):
+        keep = [
+            c
+            for c, j in enumerate(FREE_JOINTS)
+            if not (wrist[row] and j == 4) and not (shoulder[row] and j == 0)
+        ]
+        b = accel[k] - (bias[k] if bias is not None else 0.0)
+        x = np.linalg.lstsq(J[k][:, keep], b, rcond=None)[0]
+        ddq[row, free_cols] = 0.0
+        ddq[row, free_cols[keep]] = x
 
 
 def trajectory_report(
