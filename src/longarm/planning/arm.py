@@ -16,6 +16,7 @@ from longarm.ik.pieper import IKResult, PieperIK
 from longarm.kinematics.model import ArmModel
 from longarm.path.tool_path import PathSamples
 from longarm.trajectory.joint_trajectory import JointTrajectory, joint_trajectory
+from longarm.trajectory.retime import ToolPathLike, retime
 
 __all__ = ["LongArm"]
 
@@ -125,3 +126,21 @@ class LongArm(ArmModel):
         See :func:`longarm.trajectory.joint_trajectory.joint_trajectory`.
         """
         return joint_trajectory(self, self.ik_solver, samples, q2, q_start, max_step=max_step)
+
+    def retime(
+        self,
+        path: ToolPathLike,
+        q2: float,
+        *,
+        dt: float = 1e-3,
+        q_start: np.ndarray | str | None = None,
+    ) -> JointTrajectory:
+        """The time-optimal joint trajectory along ``path`` within every joint velocity,
+        acceleration and jerk limit, rest to rest; the tool stays on the path exactly.
+
+        ``t`` is a uniform ``dt`` grid [s] from 0 (the last step may be shorter), ``path_time``
+        the original path's time at each sample, ``dddq`` by the chain rule; ``report.feasible``
+        says whether every limit (position included) holds. See
+        :func:`longarm.trajectory.retime.retime`.
+        """
+        return retime(self, self.ik_solver, path, q2, dt=dt, q_start=q_start)

@@ -49,6 +49,7 @@ __all__ = [
     "JointTrajectory",
     "joint_rates",
     "joint_trajectory",
+    "take_samples",
     "trajectory_report",
 ]
 
@@ -199,6 +200,43 @@ def joint_rates(
         T_world_tool=kin.T_world_tool(),
         inverse_frobenius=inv_frobenius,
         p_wrist=p_wrist,
+    )
+
+
+def take_samples(jr: JointRates, idx: np.ndarray) -> JointRates:
+    """The samples ``idx`` (sorted indices) of a :class:`JointRates`."""
+    idx = np.asarray(idx)
+    r = jr.rates
+
+    def pick(v: list) -> list:
+        return [x[idx] if np.ndim(x) else x for x in v]
+
+    rates = WristRates(
+        [pick(z) for z in r.z], [pick(p) for p in r.p], pick(r.p_tool), r.arm, r.wrist
+    )
+    path = jr.path
+    switches = tuple(
+        (int(np.searchsorted(idx, k)), a, b)
+        for k, a, b in path.switches
+        if idx[0] < k <= idx[-1]
+    )
+    sub = IKPathResult(
+        q=path.q[idx],
+        branch=path.branch[idx],
+        singularity=path.singularity[idx],
+        step=path.step[idx],
+        switches=switches,
+        labels=path.labels,
+    )
+    return JointRates(
+        q=jr.q[idx],
+        dq=jr.dq[idx],
+        ddq=jr.ddq[idx],
+        path=sub,
+        rates=rates,
+        T_world_tool=jr.T_world_tool[idx],
+        inverse_frobenius=jr.inverse_frobenius[idx],
+        p_wrist=jr.p_wrist[idx],
     )
 
 

@@ -1,0 +1,281 @@
+"""Time-optimal, jerk-limited re-timing of a tool path: the fastest motion the arm can follow.
+
+The tool stays on the geometric path exactly; only the timing changes. With ``s`` the time of
+the original path (its *path time*), the joint path ``q(s)`` comes from the analytic IK on the
+path's poses, ``q'(s)`` and ``q''(s)`` from the Jacobian (:func:`joint_rates`), and ``q'''(s)``
+by a central difference of the analytic ``q''`` (step :data:`THIRD_DERIVATIVE_STEP`). The timing
+law ``s(t)`` (:mod:`longarm.trajectory.timing`) is the fastest that keeps every joint within its
+velocity, acceleration and jerk limits, rest to rest; the streamed trajectory at the output rate
+is then, by the chain rule,
+
+    dq = q' sd,  ddq = q' sdd + q'' sd^2,  dddq = q' sddd + 3 q'' sd sdd + q''' sd^3,
+
+with ``q`` evaluated by the IK at the exact ``s(t)`` of every output sample.
+
+The start branch: when ``q_start`` is not given, every IK branch at the first pose is followed
+along the path; the first (fastest) of those that keep every joint within its position limits is
+taken. When no shoulder family reaches the whole path, the error says which, when and by how
+much (:func:`longarm.ik.reachability.explain_unreachable`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Protocol
+
+import numpy as np
+
+from longarm.errors import InputError, LongArmError, PathContinuityError, UnreachableError
+from longarm.ik.reachability import explain_unreachable
+from longarm.trajectory.joint_trajectory import (
+    FREE_JOINTS,
+    JointRates,
+    JointTrajectory,
+    joint_rates,
+    take_samples,
+    trajectory_report,
+)
+from longarm.trajectory.timing import TimingLaw, retime_joint_path
+
+if TYPE_CHECKING:
+    from longarm.ik.pieper import PieperIK
+    from longarm.kinematics.model import ArmModel
+    from longarm.path.tool_path import PathSamples
+
+__all__ = ["THIRD_DERIVATIVE_STEP", "PathGeometry", "choose_start", "retime"]
+
+#: Step of the central difference of q'' that gives q''' [s of path time]: truncation
+#: ~ h^2 q^(5) (features 0.01 s wide near the paper's wrist pass) against rounding ~ eps q''/h.
+THIRD_DERIVATIVE_STEP = 1e-5
+#: Largest joint move between the IK samples of the geometry [rad]; a larger one is refined by
+#: inserting samples between the two (near-singular passages), at most :data:`MAX_REFINE` times.
+GEOMETRY_MAX_STEP = 0.05
+MAX_REFINE = 40
+#: Smallest interval of path time that refinement splits [s]: a jump that persists below it is
+#: an exact singular crossing.
+MIN_REFINE_INTERVAL = 1e-9
+#: Path-time step of the branch survey [s] (refined locally where it must be).
+SURVEY_DT = 1e-2
+
+
+class ToolPathLike(Protocol):
+    """What the re-timing needs of a path (:class:`longarm.path.ToolPath`)."""
+
+    @property
+    def duration(self) -> float: ...
+
+    def at(self, t: np.ndarray) -> PathSamples: ...
+
+
+class PathGeometry:
+    """``geometry(s) -> (q, q', q'', q''')`` of a tool path through the IK, for sorted path times
+    s (M,) [s]; the joint path starts at ``q_start`` (a configuration or branch label)."""
+
+    def __init__(
+        self,
+        arm: ArmModel,
+        solver: PieperIK,
+        path: ToolPathLike,
+        q2: float,
+        q_start: np.ndarray | str | None,
+    ) -> None:
+        self.arm, self.solver, self.path, self.q2 = arm, solver, path, q2
+        self.q_start = q_start
+        self.last: tuple[np.ndarray, JointRates] | None = None
+        self.calls = 0
+
+    def rates(self, s: np.ndarray) -> JointRates:
+        """q, q', q'' (path-time derivatives) at sorted path times, refining locally where a
+        joint would move more than :data:`GEOMETRY_MAX_STEP` between two of them."""
+        s = np.asarray(s, dtype=np.float64)
+        grid = s
+        asked = np.ones(s.shape[0], dtype=bool)  # False for the samples refinement inserts
+        for _ in range(MAX_REFINE + 1):
+            try:
+                jr = joint_rates(
+                    self.arm,
+                    self.solver,
+                    self.path.at(grid),
+                    self.q2,
+                    self.q_start,
+                    max_step=GEOMETRY_MAX_STEP,
+                )
+            except PathContinuityError as exc:
+                k = exc.sample
+                if k <= 0:
+                    raise
+                a, b = grid[k - 1], grid[k]
+                if b - a < MIN_REFINE_INTERVAL:
+                    raise PathContinuityError(
+                        f"the path crosses a singularity exactly near path time {a:.9g} s: "
+                        f"joint {exc.joint} turns by {exc.step:.4g} rad while the tool does not "
+                        "move (a self-motion the re-timing does not plan yet); move a waypoint "
+                        "off the singularity",
+                        sample=exc.sample,
+                        joint=exc.joint,
+                        step=exc.step,
+                    ) from None
+                grid = np.concatenate([grid[:k], np.linspace(a, b, 10)[1:-1], grid[k:]])
+                asked = np.concatenate([asked[:k], np.zeros(8, dtype=bool), asked[k:]])
+                continue
+            break
+        else:  # pragma: no cover - refinement limit
+            raise PathContinuityError(
+                "the joint path jumps in too many places to refine", sample=0, joint=0, step=0.0
+            )
+        if not asked.all():
+            jr = take_samples(jr, np.flatnonzero(asked))
+        self.calls += 1
+        return jr
+
+    def __call__(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        s = np.asarray(s, dtype=np.float64)
+        end = float(self.path.duration)
+        h = THIRD_DERIVATIVE_STEP * max(end, 1.0)
+        lo = np.clip(s - h, 0.0, end)
+        hi = np.clip(s + h, 0.0, end)
+        stack = np.stack([lo, s, hi], axis=1).reshape(-1)
+        jr = self.rates(stack)
+        q = jr.q.reshape(-1, 3, 7)
+        q1 = jr.dq.reshape(-1, 3, 7)
+        q2 = jr.ddq.reshape(-1, 3, 7)
+        width = (hi - lo)[:, None]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            q3 = (q2[:, 2] - q2[:, 0]) / np.where(width > 0, width, np.nan)
+        q3 = np.nan_to_num(q3, nan=0.0)
+        self.last = (s, take_samples(jr, np.arange(1, jr.q.shape[0], 3)))
+        return q[:, 1], q1[:, 1], q2[:, 1], q3
+
+
+def choose_start(
+    arm: ArmModel, solver: PieperIK, path: ToolPathLike, q2: float
+) -> tuple[str, tuple[str, ...]]:
+    """The start branch that keeps the whole path within the position limits, fastest first.
+
+    Every branch that exists at the first pose is followed along the path (path-time step
+    :data:`SURVEY_DT`, refined where needed); among those within every position limit the one
+    with the smallest velocity-limited duration (``sum over samples of max_i |dq_i|/v_i``) is
+    taken. Returns the label and a note for the report. When none stays within the limits, the
+    one that leaves them least is returned (the report then says the plan is not feasible).
+
+    Raises:
+        UnreachableError: no shoulder family reaches the whole path (which, when and by how
+            much, and the joint-2 angle that works).
+    """
+    n = max(int(math.ceil(path.duration / SURVEY_DT)), 2)
+    s = np.linspace(0.0, path.duration, n + 1)
+    first = path.at(s[:1]).T_world_tool
+    start = solver.solve(first, q2, residual=False, on_unreachable="nan")
+    data = arm.robot_data
+    vel = data.velocity_limits
+    scored = []
+    for slot in np.flatnonzero(start.valid[0]):
+        label = start.labels[int(slot)]
+        try:
+            jr = PathGeometry(arm, solver, path, q2, label).rates(s)
+        except LongArmError:
+            continue
+        excess = float(
+            np.max(np.maximum(jr.q - data.q_upper, data.q_lower - jr.q).max(axis=0).clip(0.0))
+        )
+        ds = np.diff(s)
+        cost = float(np.sum(ds * np.max(np.abs(jr.dq[1:]) / vel, axis=1)))
+        scored.append((excess > 1e-12, excess, cost, label))
+    if not scored:
+        T = path.at(s).T_world_tool
+        why = explain_unreachable(arm, solver, T, s, q2)
+        raise UnreachableError(
+            why or "no IK branch at the first pose can follow the whole path",
+            value=q2,
+            field="q2",
+        )
+    scored.sort()
+    outside, excess, _, label = scored[0]
+    inside = [x[3] for x in scored if not x[0]]
+    if outside:
+        note = (
+            f"start branch {label}: no branch keeps every joint within its position limits "
+            f"along this path (the best leaves them by {excess:.3g} rad)"
+        )
+    else:
+        note = (
+            f"start branch {label} chosen: the fastest of those within every position limit "
+            f"({', '.join(inside)})"
+        )
+    return label, (note,)
+
+
+def retime(
+    arm: ArmModel,
+    solver: PieperIK,
+    path: ToolPathLike,
+    q2: float,
+    *,
+    dt: float = 1e-3,
+    q_start: np.ndarray | str | None = None,
+) -> JointTrajectory:
+    """The time-optimal joint trajectory along ``path`` within every joint velocity,
+    acceleration and jerk limit of the robot file, from rest to rest.
+
+    Args:
+        path: a tool path (``BSplinePath``, ``LSPBPath``: anything with ``duration`` [s] and
+            ``at(t)``).
+        q2: the locked joint-2 angle [rad].
+        dt: output step [s]; ``t`` is the grid ``k dt`` from 0 (the last step may be shorter).
+        q_start: start configuration (7,) [rad] or branch label; default: chosen by
+            :func:`choose_start`.
+
+    Returns:
+        A :class:`JointTrajectory` with ``t``, ``q``, ``dq``, ``ddq``, ``dddq`` (chain rule),
+        ``path_time`` (the original path's time at each sample) and a report whose ``feasible``
+        says whether every limit, position included, holds.
+    """
+    if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0):
+        raise InputError(f"dt must be a positive time step [s], got {dt!r}", value=dt, field="dt")
+    q2 = solver.check_q2(q2)
+    notes: tuple[str, ...] = ()
+    if q_start is None:
+        q_start, notes = choose_start(arm, solver, path, q2)
+    geometry = PathGeometry(arm, solver, path, q2, q_start)
+    data = arm.robot_data
+    free = list(FREE_JOINTS)
+    law: TimingLaw = retime_joint_path(
+        lambda s: tuple(x[:, free] for x in geometry(s)),  # type: ignore[arg-type]
+        float(path.duration),
+        data.velocity_limits[free],
+        data.acceleration_limits[free],
+        data.jerk_limits[free],
+        dt=dt,
+    )
+    s_out = law.s
+    if geometry.last is not None and np.array_equal(geometry.last[0], s_out):
+        jr = geometry.last[1]
+    else:
+        jr = geometry.rates(s_out)
+    n = s_out.shape[0]
+    dq = np.zeros((n, 7))
+    ddq = np.zeros((n, 7))
+    dddq = np.zeros((n, 7))
+    dq[:, free], ddq[:, free], dddq[:, free] = law.dq, law.ddq, law.dddq
+    samples = path.at(s_out)
+    ratio = max(law.worst_ratio.values()) if law.worst_ratio else float("nan")
+    notes = (
+        *notes,
+        f"re-timed: {law.duration:.3f} s (the path's own timing: {path.duration:.3f} s); worst "
+        f"limit ratio {ratio:.4f} (analytic rates and finite differences of q at {dt:g} s)",
+    )
+    report = trajectory_report(arm, law.t, jr, dq, ddq, dddq, samples.T_world_tool, notes=notes)
+    return JointTrajectory(
+        t=law.t,
+        q=jr.q,
+        dq=dq,
+        ddq=ddq,
+        dddq=dddq,
+        q2=q2,
+        branch=jr.path.branch,
+        rates=jr.rates,
+        samples=samples,
+        report=report,
+        path_time=s_out,
+    )
+

@@ -1,0 +1,479 @@
+"""Time-optimal, jerk-limited re-timing of a geometric joint path (numerical core).
+
+Given a joint path q(s), s in [0, S], and per-joint limits on velocity, acceleration and jerk,
+find a rest-to-rest timing s(t), t in [0, T], with T near its minimum, such that at every sample
+streamed at ``dt`` (by the chain rule and by finite differences of q) every limit holds.
+
+Method (see :func:`retime_joint_path`):
+
+1. **Grid.** One coarse call of the geometry locates where the path is slow (velocity and
+   acceleration limits); nodes are then spread half uniformly in s and half uniformly in the
+   estimated time, graded geometrically towards both ends.
+2. **Backbone.** The greatest velocity + acceleration profile x = sd^2 on that grid
+   (:mod:`longarm.retime_reach`, a vectorised reachability scan), with per-node scale factors on
+   the limits (all 1 at first). It is the exact optimum of the discretised vel + acc problem: the
+   lower bound a jerk-limited timing cannot beat. In time it is piecewise quadratic: s*(t) has
+   constant sdd on each stage.
+3. **Jerk.** The timing streamed is the moving average of the backbone over a window tau:
+   ``s(t) = (1/tau) * integral of s*(t') over [t - tau, t]``. A jump of the backbone's sdd
+   becomes a ramp of length tau, so the path jerk is (sdd*(t) - sdd*(t - tau)) / tau, with
+   tau = max_i(2 a_i / j_i) bounding the joint jerk of a full reversal of the acceleration.
+   The average of a piecewise-quadratic s*(t) is piecewise cubic: s, sd, sdd, sddd at any t are
+   closed-form (an antiderivative in extended precision), exact to ~1e-16, and rest to rest
+   (sd = sdd = 0 at both ends) by construction; the duration grows by exactly tau.
+4. **Repair.** The streamed samples are checked (chain rule on the grid's geometry first, then
+   on the real geometry at the samples, and finite differences of q). Where a ratio exceeds 1,
+   the limits behind it are scaled down on the s-range the window saw, and steps 2-4 repeat.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from longarm.errors import InputError
+from longarm.trajectory.timing_reach import greatest_profile
+
+__all__ = ["GeometryFn", "TimingLaw", "retime_joint_path"]
+
+GeometryFn = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
+
+#: ratio the in-loop checks aim below (leaves room for what the grid geometry does not see)
+TARGET_RATIO = 0.995
+#: relative extra cut applied with every repair, so that repairs converge from one side
+REPAIR_SLACK = 0.01
+_KINDS = ("velocity", "acceleration", "jerk")
+
+
+@dataclass(frozen=True)
+class TimingLaw:
+    """A timing s(t) of a joint path, sampled on a uniform grid, and the joint rates it gives.
+
+    Attributes:
+        t: (M,) k * dt from 0; t[-1] = duration (an exact multiple of dt).
+        s: (M,) path parameter, non-decreasing, s[0] = 0, s[-1] = S exactly.
+        sd, sdd, sddd: (M,) its first three time derivatives (closed form, not differenced).
+        q, dq, ddq, dddq: (M, n) joint positions and rates at the samples (chain rule).
+        duration: T [s].
+        worst_ratio: max over joints and samples of |dq|/v, |ddq|/a, |dddq|/j ("velocity",
+            "acceleration", "jerk") and of the k-th finite difference of q at dt against the
+            same limits ("fd_velocity", "fd_acceleration", "fd_jerk").
+        lower_bound: duration of the velocity + acceleration optimum on the same grid, with the
+            full limits (no jerk limit): no timing meeting the limits is shorter (up to the grid).
+        window: the averaging window tau [s].
+        n_grid: nodes of the s-grid; rounds: backbone solves; geometry_calls; solve_time [s].
+    """
+
+    t: np.ndarray
+    s: np.ndarray
+    sd: np.ndarray
+    sdd: np.ndarray
+    sddd: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+    dddq: np.ndarray
+    duration: float
+    worst_ratio: dict[str, float]
+    lower_bound: float = math.nan
+    window: float = math.nan
+    n_grid: int = 0
+    rounds: int = 0
+    geometry_calls: int = 0
+    solve_time: float = 0.0
+    history: tuple[tuple[float, dict[str, float]], ...] = field(default=(), repr=False)
+
+
+# -- validation ---------------------------------------------------------------------------------
+
+
+def _positive_scalar(value: object, name: str, unit: str) -> float:
+    ok = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
+    v = float(value) if ok else math.nan  # type: ignore[arg-type]
+    if not (v > 0 and math.isfinite(v)):  # NaN fails this comparison
+        raise InputError(
+            f"{name} must be a finite number > 0 [{unit}], got {value!r}", value=value, field=name
+        )
+    return v
+
+
+def _limit_vector(value: object, name: str, n: int | None) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(
+            f"{name} must be a 1-D array of numbers, got {type(value).__name__}",
+            value=value,
+            field=name,
+        ) from None
+    if arr.ndim != 1 or arr.size == 0 or (n is not None and arr.size != n):
+        want = f"({n},)" if n is not None else "(n,) with n >= 1"
+        raise InputError(
+            f"{name} must have shape {want}, got shape {arr.shape}", value=value, field=name
+        )
+    bad = np.flatnonzero(~(arr > 0) | ~np.isfinite(arr))  # NaN fails `> 0`
+    if bad.size:
+        i = int(bad[0])
+        raise InputError(
+            f"{name} must be finite and > 0 for every joint, got {arr[i]!r} at joint index {i}",
+            value=value,
+            field=name,
+        )
+    return arr
+
+
+class _Geometry:
+    """Calls the user's geometry on sorted, unique s and checks what comes back."""
+
+    def __init__(self, fn: GeometryFn, n: int, s_end: float) -> None:
+        self.fn, self.n, self.s_end, self.calls = fn, n, s_end, 0
+
+    def __call__(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        su, inv = np.unique(s, return_inverse=True)
+        self.calls += 1
+        out = self.fn(su)
+        if not isinstance(out, tuple | list) or len(out) != 4:
+            raise InputError(
+                "geometry(s) must return a tuple (q, q1, q2, q3), got "
+                f"{type(out).__name__}" + (f" of length {len(out)}" if hasattr(out, "__len__") else ""),
+                value=out,
+                field="geometry",
+            )
+        arrs = []
+        for name, a in zip(("q", "q1", "q2", "q3"), out, strict=True):
+            a = np.asarray(a, dtype=np.float64)
+            if a.shape != (su.size, self.n):
+                raise InputError(
+                    f"geometry(s) returned {name} of shape {a.shape}, expected "
+                    f"({su.size}, {self.n}) for {su.size} values of s",
+                    value=a.shape,
+                    field=f"geometry.{name}",
+                )
+            if not np.all(np.isfinite(a)):
+                k, j = (int(v) for v in np.argwhere(~np.isfinite(a))[0])
+                raise InputError(
+                    f"geometry(s) returned a non-finite {name} ({a[k, j]!r}) at s = {su[k]:.6g}, "
+                    f"joint index {j}; expected finite values",
+                    value=float(su[k]),
+                    field=f"geometry.{name}",
+                )
+            arrs.append(a[inv] if su.size != s.size else a)
+        return arrs[0], arrs[1], arrs[2], arrs[3]
+
+
+# -- the grid -----------------------------------------------------------------------------------
+
+
+def _graded_ends(S: float, h_end: float, first: float = 1e-7, ratio: float = 1.25) -> np.ndarray:
+    """Geometric points from ``first * S`` up to ``h_end`` at both ends."""
+    k = max(1, int(math.ceil(math.log(max(h_end / (first * S), 1.0 + 1e-9)) / math.log(ratio))))
+    g = first * S * ratio ** np.arange(k)
+    g = g[g < h_end]
+    return np.concatenate([g, S - g])
+
+
+def _build_grid(geo: _Geometry, S: float, vel: np.ndarray, acc: np.ndarray, n_grid: int) -> np.ndarray:
+    sc = np.linspace(0.0, S, 401)
+    _, q1, q2, _ = geo(sc)
+    with np.errstate(divide="ignore"):
+        sd_v = np.min(vel / np.abs(q1), axis=1)
+        sd_a = np.min(np.sqrt(acc / np.abs(q2)), axis=1)
+    sd_est = np.minimum(sd_v, sd_a)
+    mid = sd_est[40:-40]
+    sd_est = np.minimum(sd_est, float(np.max(mid[np.isfinite(mid)])) if mid.size else 1.0)
+    rho_t = 1.0 / np.maximum(sd_est, 1e-12)  # time per unit s
+    rho_t *= S / np.trapezoid(rho_t, sc)
+    rho = 0.5 * rho_t + 0.5  # half uniform in time, half uniform in s
+    cum = np.concatenate([[0.0], np.cumsum(0.5 * (rho[1:] + rho[:-1]) * np.diff(sc))])
+    s = np.interp(np.linspace(0.0, cum[-1], n_grid), cum, sc)
+    s[0], s[-1] = 0.0, S
+    ends = _graded_ends(S, 0.5 * min(s[1], S - s[-2]))
+    return np.unique(np.concatenate([s, ends]))
+
+
+END_ZONE = 0.03
+
+
+def _dilate_ends(q1: np.ndarray, q2: np.ndarray, vel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """q', q'' for the backbone, made conservative where the path starts or stops.
+
+    Near a rest-to-rest end q' = q'' = 0, so no limit bounds sd and the vel + acc optimum races
+    through (sd -> inf); its moving average would carry that speed to where q' is no longer 0.
+    Within the end zones (from each end until max_i |q'_i| / v_i first exceeds END_ZONE times its
+    median) every joint's |q'| and |q''| are replaced by their largest value between the node and
+    the zone's inner edge, with the signs of a start (q' u and q'' x adding for u > 0) or of a
+    stop (adding for u < 0): the backbone then starts and stops with the limits of the zone's
+    edge, smoothly from sd = 0.
+    """
+    r = np.max(np.abs(q1) / vel, axis=1)
+    fast = np.flatnonzero(r >= END_ZONE * float(np.median(r)))
+    q1, q2 = q1.copy(), q2.copy()
+    if fast.size == 0:
+        return q1, q2
+    a, b = int(fast[0]), int(fast[-1])
+    if a > 0:
+        q1[: a + 1] = np.maximum.accumulate(np.abs(q1[a::-1]), axis=0)[::-1]
+        q2[: a + 1] = np.maximum.accumulate(np.abs(q2[a::-1]), axis=0)[::-1]
+    if b < r.size - 1:
+        q1[b:] = -np.maximum.accumulate(np.abs(q1[b:]), axis=0)
+        q2[b:] = np.maximum.accumulate(np.abs(q2[b:]), axis=0)
+    return q1, q2
+
+
+# -- the timing law: backbone and its moving average ------------------------------------------
+
+
+class _Backbone:
+    """Piecewise-quadratic s*(t) from a profile x on nodes s (constant sdd per stage)."""
+
+    def __init__(self, s: np.ndarray, x: np.ndarray) -> None:
+        x = np.maximum(x, 0.0)
+        x[1:-1] = np.maximum(x[1:-1], 1e-30)
+        sd = np.sqrt(x)
+        h = np.diff(s)
+        self.s, self.sd = s, sd
+        self.u = np.diff(x) / (2.0 * h)
+        dur = 2.0 * h / (sd[1:] + sd[:-1])
+        self.tn = np.concatenate([[0.0], np.cumsum(dur)])
+        self.T = float(self.tn[-1])
+        L = np.longdouble
+        sl, sdl, ul, dl = s[:-1].astype(L), sd[:-1].astype(L), self.u.astype(L), dur.astype(L)
+        stage_int = sl * dl + sdl * dl**2 / 2 + ul * dl**3 / 6
+        self.I = np.concatenate([[L(0)], np.cumsum(stage_int)])
+        self.S = float(s[-1])
+
+    def eval(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """I(t) (longdouble), s*(t), sd*(t), sdd*(t), continued by rest outside [0, T]."""
+        tc = np.clip(t, 0.0, self.T)
+        k = np.clip(np.searchsorted(self.tn, tc, side="right") - 1, 0, self.s.size - 2)
+        L = np.longdouble
+        r = (tc - self.tn[k]).astype(L)
+        s0, v0, u0 = self.s[k].astype(L), self.sd[k].astype(L), self.u[k].astype(L)
+        I = self.I[k] + s0 * r + v0 * r**2 / 2 + u0 * r**3 / 6
+        s = s0 + v0 * r + u0 * r**2 / 2
+        sd = self.sd[k] + self.u[k] * (tc - self.tn[k])
+        sdd = self.u[k].copy()
+        before, after = t <= 0.0, t >= self.T
+        I = np.where(before, L(0), I)
+        I = np.where(after, self.I[-1] + L(self.S) * (t - self.T).astype(L), I)
+        s = np.where(before, L(0), np.where(after, L(self.S), s))
+        sd = np.where(before | after, 0.0, sd)
+        sdd = np.where(before | after, 0.0, sdd)
+        return I, s, sd, sdd
+
+
+def _moving_average(bb: _Backbone, t: np.ndarray, tau: float):
+    """s, sd, sdd, sddd of the window-tau average of the backbone at times t (window [t-tau, t])."""
+    I1, s1, v1, a1 = bb.eval(t)
+    I0, s0, v0, a0 = bb.eval(t - tau)
+    inv = 1.0 / np.longdouble(tau)
+    s = np.asarray((I1 - I0) * inv, dtype=np.float64)
+    sd = np.asarray((s1 - s0) * inv, dtype=np.float64)
+    return s, sd, (v1 - v0) / tau, (a1 - a0) / tau
+
+
+# -- checks -------------------------------------------------------------------------------------
+
+
+def _rates(q1, q2, q3, sd, sdd, sddd):
+    sd_, sdd_, sddd_ = sd[:, None], sdd[:, None], sddd[:, None]
+    return q1 * sd_, q1 * sdd_ + q2 * sd_**2, q1 * sddd_ + 3.0 * q2 * sd_ * sdd_ + q3 * sd_**3
+
+
+def _ratio(x: np.ndarray, lim: np.ndarray) -> np.ndarray:
+    """(M,) max over joints of |x| / lim, NaN-safe: a NaN or inf rate gives inf."""
+    r = np.abs(x) / lim
+    r = np.where(np.isfinite(r), r, np.inf)
+    return np.max(r, axis=1)
+
+
+def _proxy_geometry(grid_s, gq1, gq2, gq3, s):
+    """q', q'', q''' at s from the grid's values (q''' linear between nodes)."""
+    k = np.clip(np.searchsorted(grid_s, s, side="right") - 1, 0, grid_s.size - 2)
+    h = (grid_s[k + 1] - grid_s[k])[:, None]
+    d = (s - grid_s[k])[:, None]
+    c = (gq3[k + 1] - gq3[k]) / h
+    q3 = gq3[k] + c * d
+    q2 = gq2[k] + gq3[k] * d + c * d**2 / 2
+    q1 = gq1[k] + gq2[k] * d + gq3[k] * d**2 / 2 + c * d**3 / 6
+    return q1, q2, q3
+
+
+# -- the solver ---------------------------------------------------------------------------------
+
+
+def retime_joint_path(
+    geometry: GeometryFn,
+    s_end: float,
+    vel: np.ndarray,
+    acc: np.ndarray,
+    jerk: np.ndarray,
+    *,
+    dt: float = 1e-3,
+    n_grid: int = 2500,
+    window: float | None = None,
+    max_rounds: int = 12,
+) -> TimingLaw:
+    """Time-optimal rest-to-rest timing of the joint path ``geometry`` meeting velocity,
+    acceleration and jerk limits at every sample streamed at ``dt``.
+
+    Args:
+        geometry: ``geometry(s) -> (q, q1, q2, q3)``, each (len(s), n): q and its first three
+            derivatives in s at a sorted 1-D array s in [0, s_end]. Called a few times: once on
+            a coarse grid, once on the solver's grid, and once per check of the streamed samples.
+        s_end: S > 0, the end of the path parameter.
+        vel, acc, jerk: (n,) limits > 0 [rad/s, rad/s^2, rad/s^3].
+        dt: output sampling step [s].
+        n_grid: nodes of the s-grid (before grading towards the ends).
+        window: averaging window tau [s]; default max_i(2 acc_i / jerk_i).
+        max_rounds: most backbone solves before giving up (the best result so far is returned
+            with its ratios, which then may exceed 1).
+
+    Raises:
+        InputError: a bad argument, or a geometry returning a wrong shape or non-finite values.
+    """
+    t_start = time.perf_counter()
+    if not callable(geometry):
+        raise InputError(
+            f"geometry must be callable as geometry(s), got {type(geometry).__name__}",
+            value=geometry,
+            field="geometry",
+        )
+    S = _positive_scalar(s_end, "s_end", "path time")
+    dt = _positive_scalar(dt, "dt", "s")
+    vel = _limit_vector(vel, "vel", None)
+    n = vel.size
+    acc = _limit_vector(acc, "acc", n)
+    jerk = _limit_vector(jerk, "jerk", n)
+    if not (isinstance(n_grid, int | np.integer) and n_grid >= 16):
+        raise InputError(f"n_grid must be an integer >= 16, got {n_grid!r}", value=n_grid, field="n_grid")
+    tau_min = float(np.max(2.0 * acc / jerk)) if window is None else _positive_scalar(window, "window", "s")
+
+    geo = _Geometry(geometry, n, S)
+    gs = _build_grid(geo, S, vel, acc, int(n_grid))
+    _, gq1, gq2, gq3 = geo(gs)
+    N = gs.size
+    lim = np.stack([vel, acc, jerk])
+    # the lower bound: vel + acc optimum with the full limits
+    x_full = greatest_profile(gs, gq1, gq2, np.broadcast_to(vel, (N, n)), np.broadcast_to(acc, (N, n)))
+    lower = _Backbone(gs, x_full).T
+
+    d1, d2 = _dilate_ends(gq1, gq2, vel)
+    v_scale = np.ones(N)
+    a_scale = np.ones(N)
+    history: list[tuple[float, dict[str, float]]] = []
+    best = None
+    rounds = 0
+    exact_checks = 0
+    while rounds < max_rounds:
+        rounds += 1
+        x = greatest_profile(gs, d1, d2, vel * v_scale[:, None], acc * a_scale[:, None])
+        bb = _Backbone(gs, x)
+        M = int(math.ceil((bb.T + tau_min) / dt - 1e-9))
+        T = M * dt
+        tau = T - bb.T
+        t = np.arange(M + 1) * dt
+        t[-1] = T
+        s, sd, sdd, sddd = _moving_average(bb, t, tau)
+        s = np.clip(np.maximum.accumulate(s), 0.0, S)
+        s[0], s[-1] = 0.0, S
+        sd[0] = sd[-1] = sdd[0] = sdd[-1] = 0.0
+        pq1, pq2, pq3 = _proxy_geometry(gs, gq1, gq2, gq3, s)
+        rates = _rates(pq1, pq2, pq3, sd, sdd, sddd)
+        ratios = [_ratio(r, l) for r, l in zip(rates, lim, strict=True)]
+        worst = {k: float(np.max(r)) for k, r in zip(_KINDS, ratios, strict=True)}
+        exact = None
+        if max(worst.values()) <= TARGET_RATIO or rounds == max_rounds:
+            exact_checks += 1
+            q, q1, q2, q3 = geo(s)
+            exact = _rates(q1, q2, q3, sd, sdd, sddd)
+            ratios = [_ratio(r, l) for r, l in zip(exact, lim, strict=True)]
+            fd = _fd_ratios(q, dt, lim)
+            worst = {k: float(np.max(r)) for k, r in zip(_KINDS, ratios, strict=True)}
+            worst.update({f"fd_{k}": float(np.max(r)) for k, r in zip(_KINDS, fd, strict=True)})
+            # a finite-difference excess counts against the sample it starts at
+            for i in range(3):
+                ratios[i] = np.maximum(ratios[i], fd[i])
+        history.append((T, dict(worst)))
+        if exact is not None:
+            cand = (T, s, sd, sdd, sddd, q, exact, worst, tau)
+            if max(worst.values()) <= 1.0:
+                best = cand
+                break
+            if best is None or max(best[7].values()) > max(worst.values()):
+                best = cand
+        _repair(bb, t, tau, s, gs, ratios, v_scale, a_scale)
+
+    assert best is not None
+    T, s, sd, sdd, sddd, q, (dq, ddq, dddq), worst, tau = best
+    t = np.arange(s.size) * dt
+    t[-1] = T
+    return TimingLaw(
+        t=t, s=s, sd=sd, sdd=sdd, sddd=sddd, q=q, dq=dq, ddq=ddq, dddq=dddq,
+        duration=float(T), worst_ratio=worst, lower_bound=float(lower), window=float(tau),
+        n_grid=int(N), rounds=rounds, geometry_calls=geo.calls,
+        solve_time=time.perf_counter() - t_start, history=tuple(history),
+    )
+
+
+def _fd_ratios(q: np.ndarray, dt: float, lim: np.ndarray) -> list[np.ndarray]:
+    """(M,) ratios of the first three finite differences of q at dt (uniform grid) to the
+    limits, padded at the end so that entry k is the difference starting at sample k."""
+    out = []
+    d = q
+    M = q.shape[0]
+    for k in range(3):
+        d = np.diff(d, axis=0)
+        r = _ratio(d / dt ** (k + 1), lim[k])
+        out.append(np.concatenate([r, np.zeros(M - r.size)]))
+    return out
+
+
+def _range_min(f: np.ndarray, k1: np.ndarray, k2: np.ndarray) -> np.ndarray:
+    """min(f[k1:k2]) for every pair (1 where the range is empty), by a sparse table."""
+    table = [f]
+    span = 1
+    while 2 * span <= f.size:
+        prev = table[-1]
+        table.append(np.minimum(prev[:-span], prev[span:]))
+        span *= 2
+    out = np.ones(k1.size)
+    ok = k2 > k1
+    length = (k2 - k1)[ok]
+    lev = np.floor(np.log2(length)).astype(int)
+    lo, hi = k1[ok], k2[ok] - (1 << lev)
+    vals = np.empty(lo.size)
+    for L in np.unique(lev):
+        m = lev == L
+        vals[m] = np.minimum(table[L][lo[m]], table[L][hi[m]])
+    out[ok] = vals
+    return out
+
+
+def _repair(bb, t, tau, s, gs, ratios, v_scale, a_scale) -> None:
+    """Scale the limits down at every node by the worst factor among the samples whose window
+    [t - tau, t] of the backbone covered it (those samples form a contiguous range, because the
+    window's ends s*(t - tau) and s*(t) increase with t)."""
+    _, s_hi, _, _ = bb.eval(t)
+    _, s_lo, _, _ = bb.eval(t - tau)
+    s_lo = np.asarray(s_lo, dtype=np.float64)
+    s_hi = np.asarray(s_hi, dtype=np.float64)
+    # samples covering node j: s_lo[k] <= gs[j] <= s_hi[k]
+    k1 = np.searchsorted(s_hi, gs, side="left")
+    k2 = np.searchsorted(s_lo, gs, side="right")
+    # a local stretch of time by k divides velocities by k, accelerations by k^2 and jerks by
+    # k^3: an excess r of the p-th derivative asks for k = r^(1/p), i.e. v / k and a / k^2
+    # (a velocity excess only cuts v)
+    for p, r in enumerate(ratios, start=1):
+        if not np.any(r > TARGET_RATIO):
+            continue
+        k = (np.clip(r, TARGET_RATIO, 1e6) / (TARGET_RATIO * (1.0 - REPAIR_SLACK))) ** (1.0 / p)
+        f = np.where(r > TARGET_RATIO, 1.0 / k, 1.0)
+        fac = np.minimum(_range_min(f, k1, k2), 1.0)
+        v_scale *= fac
+        if p > 1:
+            a_scale *= fac**2
