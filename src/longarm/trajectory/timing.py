@@ -10,7 +10,7 @@ Method (see :func:`retime_joint_path`):
    acceleration limits); nodes are then spread half uniformly in s and half uniformly in the
    estimated time, graded geometrically towards both ends.
 2. **Backbone.** The greatest velocity + acceleration profile x = sd^2 on that grid
-   (:mod:`longarm.retime_reach`, a vectorised reachability scan), with per-node scale factors on
+   (:mod:`longarm.trajectory.timing_reach`, a vectorised reachability scan), with per-node scale factors on
    the limits (all 1 at first). It is the exact optimum of the discretised vel + acc problem: the
    lower bound a jerk-limited timing cannot beat. In time it is piecewise quadratic: s*(t) has
    constant sdd on each stage.
@@ -139,7 +139,8 @@ class _Geometry:
         if not isinstance(out, tuple | list) or len(out) != 4:
             raise InputError(
                 "geometry(s) must return a tuple (q, q1, q2, q3), got "
-                f"{type(out).__name__}" + (f" of length {len(out)}" if hasattr(out, "__len__") else ""),
+                f"{type(out).__name__}"
+                + (f" of length {len(out)}" if hasattr(out, "__len__") else ""),
                 value=out,
                 field="geometry",
             )
@@ -156,7 +157,7 @@ class _Geometry:
             if not np.all(np.isfinite(a)):
                 k, j = (int(v) for v in np.argwhere(~np.isfinite(a))[0])
                 raise InputError(
-                    f"geometry(s) returned a non-finite {name} ({a[k, j]!r}) at s = {su[k]:.6g}, "
+                    f"geometry(s) returned a non-finite {name} ({float(a[k, j])!r}) at s = {su[k]:.6g}, "
                     f"joint index {j}; expected finite values",
                     value=float(su[k]),
                     field=f"geometry.{name}",
@@ -176,10 +177,12 @@ def _graded_ends(S: float, h_end: float, first: float = 1e-7, ratio: float = 1.2
     return np.concatenate([g, S - g])
 
 
-def _build_grid(geo: _Geometry, S: float, vel: np.ndarray, acc: np.ndarray, n_grid: int) -> np.ndarray:
+def _build_grid(
+    geo: _Geometry, S: float, vel: np.ndarray, acc: np.ndarray, n_grid: int
+) -> np.ndarray:
     sc = np.linspace(0.0, S, 401)
     _, q1, q2, _ = geo(sc)
-    with np.errstate(divide="ignore"):
+    with np.errstate(divide="ignore", over="ignore"):
         sd_v = np.min(vel / np.abs(q1), axis=1)
         sd_a = np.min(np.sqrt(acc / np.abs(q2)), axis=1)
     sd_est = np.minimum(sd_v, sd_a)
@@ -243,7 +246,7 @@ class _Backbone:
         L = np.longdouble
         sl, sdl, ul, dl = s[:-1].astype(L), sd[:-1].astype(L), self.u.astype(L), dur.astype(L)
         stage_int = sl * dl + sdl * dl**2 / 2 + ul * dl**3 / 6
-        self.I = np.concatenate([[L(0)], np.cumsum(stage_int)])
+        self.integ = np.concatenate([[L(0)], np.cumsum(stage_int)])
         self.S = float(s[-1])
 
     def eval(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -253,17 +256,17 @@ class _Backbone:
         L = np.longdouble
         r = (tc - self.tn[k]).astype(L)
         s0, v0, u0 = self.s[k].astype(L), self.sd[k].astype(L), self.u[k].astype(L)
-        I = self.I[k] + s0 * r + v0 * r**2 / 2 + u0 * r**3 / 6
+        integ = self.integ[k] + s0 * r + v0 * r**2 / 2 + u0 * r**3 / 6
         s = s0 + v0 * r + u0 * r**2 / 2
         sd = self.sd[k] + self.u[k] * (tc - self.tn[k])
         sdd = self.u[k].copy()
         before, after = t <= 0.0, t >= self.T
-        I = np.where(before, L(0), I)
-        I = np.where(after, self.I[-1] + L(self.S) * (t - self.T).astype(L), I)
+        integ = np.where(before, L(0), integ)
+        integ = np.where(after, self.integ[-1] + L(self.S) * (t - self.T).astype(L), integ)
         s = np.where(before, L(0), np.where(after, L(self.S), s))
         sd = np.where(before | after, 0.0, sd)
         sdd = np.where(before | after, 0.0, sdd)
-        return I, s, sd, sdd
+        return integ, s, sd, sdd
 
 
 def _moving_average(bb: _Backbone, t: np.ndarray, tau: float):
@@ -350,8 +353,14 @@ def retime_joint_path(
     acc = _limit_vector(acc, "acc", n)
     jerk = _limit_vector(jerk, "jerk", n)
     if not (isinstance(n_grid, int | np.integer) and n_grid >= 16):
-        raise InputError(f"n_grid must be an integer >= 16, got {n_grid!r}", value=n_grid, field="n_grid")
-    tau_min = float(np.max(2.0 * acc / jerk)) if window is None else _positive_scalar(window, "window", "s")
+        raise InputError(
+            f"n_grid must be an integer >= 16, got {n_grid!r}", value=n_grid, field="n_grid"
+        )
+    tau_min = (
+        float(np.max(2.0 * acc / jerk))
+        if window is None
+        else _positive_scalar(window, "window", "s")
+    )
 
     geo = _Geometry(geometry, n, S)
     gs = _build_grid(geo, S, vel, acc, int(n_grid))
@@ -359,12 +368,16 @@ def retime_joint_path(
     N = gs.size
     lim = np.stack([vel, acc, jerk])
     # the lower bound: vel + acc optimum with the full limits
-    x_full = greatest_profile(gs, gq1, gq2, np.broadcast_to(vel, (N, n)), np.broadcast_to(acc, (N, n)))
+    x_full = greatest_profile(
+        gs, gq1, gq2, np.broadcast_to(vel, (N, n)), np.broadcast_to(acc, (N, n))
+    )
     lower = _Backbone(gs, x_full).T
 
     d1, d2 = _dilate_ends(gq1, gq2, vel)
-    v_scale = np.ones(N)
-    a_scale = np.ones(N)
+    # start just inside the limits (the in-loop target), the window widened to match
+    v_scale = np.full(N, TARGET_RATIO)
+    a_scale = np.full(N, TARGET_RATIO)
+    tau_min /= TARGET_RATIO
     history: list[tuple[float, dict[str, float]]] = []
     best = None
     rounds = 0
@@ -384,14 +397,14 @@ def retime_joint_path(
         sd[0] = sd[-1] = sdd[0] = sdd[-1] = 0.0
         pq1, pq2, pq3 = _proxy_geometry(gs, gq1, gq2, gq3, s)
         rates = _rates(pq1, pq2, pq3, sd, sdd, sddd)
-        ratios = [_ratio(r, l) for r, l in zip(rates, lim, strict=True)]
+        ratios = [_ratio(r, lm) for r, lm in zip(rates, lim, strict=True)]
         worst = {k: float(np.max(r)) for k, r in zip(_KINDS, ratios, strict=True)}
         exact = None
-        if max(worst.values()) <= TARGET_RATIO or rounds == max_rounds:
+        if max(worst.values()) <= TARGET_RATIO * (1 + 1e-6) or rounds == max_rounds:
             exact_checks += 1
             q, q1, q2, q3 = geo(s)
             exact = _rates(q1, q2, q3, sd, sdd, sddd)
-            ratios = [_ratio(r, l) for r, l in zip(exact, lim, strict=True)]
+            ratios = [_ratio(r, lm) for r, lm in zip(exact, lim, strict=True)]
             fd = _fd_ratios(q, dt, lim)
             worst = {k: float(np.max(r)) for k, r in zip(_KINDS, ratios, strict=True)}
             worst.update({f"fd_{k}": float(np.max(r)) for k, r in zip(_KINDS, fd, strict=True)})
@@ -413,10 +426,24 @@ def retime_joint_path(
     t = np.arange(s.size) * dt
     t[-1] = T
     return TimingLaw(
-        t=t, s=s, sd=sd, sdd=sdd, sddd=sddd, q=q, dq=dq, ddq=ddq, dddq=dddq,
-        duration=float(T), worst_ratio=worst, lower_bound=float(lower), window=float(tau),
-        n_grid=int(N), rounds=rounds, geometry_calls=geo.calls,
-        solve_time=time.perf_counter() - t_start, history=tuple(history),
+        t=t,
+        s=s,
+        sd=sd,
+        sdd=sdd,
+        sddd=sddd,
+        q=q,
+        dq=dq,
+        ddq=ddq,
+        dddq=dddq,
+        duration=float(T),
+        worst_ratio=worst,
+        lower_bound=float(lower),
+        window=float(tau),
+        n_grid=int(N),
+        rounds=rounds,
+        geometry_calls=geo.calls,
+        solve_time=time.perf_counter() - t_start,
+        history=tuple(history),
     )
 
 
@@ -469,10 +496,10 @@ def _repair(bb, t, tau, s, gs, ratios, v_scale, a_scale) -> None:
     # k^3: an excess r of the p-th derivative asks for k = r^(1/p), i.e. v / k and a / k^2
     # (a velocity excess only cuts v)
     for p, r in enumerate(ratios, start=1):
-        if not np.any(r > TARGET_RATIO):
+        if not np.any(r > TARGET_RATIO * (1 + 1e-6)):
             continue
         k = (np.clip(r, TARGET_RATIO, 1e6) / (TARGET_RATIO * (1.0 - REPAIR_SLACK))) ** (1.0 / p)
-        f = np.where(r > TARGET_RATIO, 1.0 / k, 1.0)
+        f = np.where(r > TARGET_RATIO * (1 + 1e-6), 1.0 / k, 1.0)
         fac = np.minimum(_range_min(f, k1, k2), 1.0)
         v_scale *= fac
         if p > 1:

@@ -14,14 +14,14 @@ rounds and is then exact. The forward pass is the backward pass of the reversed 
 greatest profile is the pointwise minimum of the two (both sets of reachable values are
 intervals, so the two halves join at any node).
 
-Private to ``longarm.retime_core``; imports numpy only.
+Private to ``longarm.trajectory.timing``; imports numpy only.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["greatest_profile", "velocity_caps", "acceleration_caps"]
+__all__ = ["acceleration_caps", "greatest_profile", "velocity_caps"]
 
 _BIG = 1e30
 _MAX_ROUNDS = 40
@@ -36,8 +36,7 @@ def velocity_caps(q1: np.ndarray, vel: np.ndarray) -> np.ndarray:
 
 
 def acceleration_caps(q1: np.ndarray, q2: np.ndarray, acc: np.ndarray) -> np.ndarray:
-    """acc: (N, n) per-node limits."""
-    """(N,) largest x for which some sdd meets ``|q' sdd + q'' x| <= a`` for every joint.
+    """(N,) (acc: (N, n) per-node limits) largest x for which some sdd meets ``|q' sdd + q'' x| <= a`` for every joint.
 
     For joints i, l the two intervals of sdd meet iff
     ``|q''_i q'_l - q''_l q'_i| x <= a_i |q'_l| + a_l |q'_i|``; a joint with q' = 0 gives
@@ -46,7 +45,7 @@ def acceleration_caps(q1: np.ndarray, q2: np.ndarray, acc: np.ndarray) -> np.nda
     n = q1.shape[1]
     cap = np.full(q1.shape[0], _BIG)
     a1 = np.abs(q1)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for i in range(n):
             zero = a1[:, i] == 0
             c = np.where(zero & (q2[:, i] != 0), acc[:, i] / np.abs(q2[:, i]), _BIG)
@@ -137,7 +136,11 @@ def _suffix_scan(C: np.ndarray, b: np.ndarray, m: np.ndarray) -> np.ndarray:
 
 
 def greatest_profile(
-    s: np.ndarray, q1: np.ndarray, q2: np.ndarray, vel: np.ndarray, acc: np.ndarray,
+    s: np.ndarray,
+    q1: np.ndarray,
+    q2: np.ndarray,
+    vel: np.ndarray,
+    acc: np.ndarray,
     x_cap: np.ndarray | None = None,
 ) -> np.ndarray:
     """(N,) greatest x = sd^2 on the nodes ``s`` with x = 0 at both ends, meeting

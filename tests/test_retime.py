@@ -1,0 +1,93 @@
+"""arm.retime: the fastest motion along the planned path within every joint limit, as streamed."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from longarm import BSplinePath, InputError, UnreachableError, paper_waypoints
+
+#: FK of the re-timed q against the path's pose at path_time [m, and matrix entries].
+ON_PATH_TOL = 1e-9
+#: Limit ratios may reach 1 up to rounding.
+RATIO_TOL = 1e-9
+#: The velocity+acceleration optimum on the paper's path (toppra, measured; it ignores jerk, so
+#: it is a lower bound) [s], and the factor the jerk-limited result must stay within.
+VEL_ACC_OPTIMUM_SO3_S = 9.09
+WORST_FACTOR = 1.25
+
+
+@pytest.fixture(scope="module")
+def so3_path():
+    return BSplinePath(paper_waypoints(), duration=12.0, orientation="so3")
+
+
+@pytest.fixture(scope="module")
+def retimed(arm, so3_path):
+    return arm.retime(so3_path, 0.0)
+
+
+def test_uniform_grid_rest_to_rest_and_monotone_path_time(retimed, so3_path):
+    tr, dt = retimed, 1e-3
+    steps = np.diff(tr.t)
+    assert tr.t[0] == 0.0 and np.allclose(steps[:-1], dt, atol=1e-12) and 0 < steps[-1] <= dt + 1e-12
+    assert tr.path_time[0] == 0.0 and tr.path_time[-1] == pytest.approx(so3_path.duration, abs=1e-12)
+    assert np.all(np.diff(tr.path_time) >= 0.0)
+    for x in (tr.dq, tr.ddq):
+        assert np.abs(x[0]).max() < 1e-9 and np.abs(x[-1]).max() < 1e-9
+    assert tr.dddq.shape == tr.q.shape == (tr.t.shape[0], 7)
+
+
+def test_the_tool_stays_on_the_path(arm, retimed, so3_path):
+    want = so3_path.at(retimed.path_time).T_world_tool
+    assert np.abs(arm.fk(retimed.q) - want).max() < ON_PATH_TOL
+
+
+def test_limits_hold_on_analytic_rates_and_on_finite_differences(arm, retimed):
+    d = arm.robot_data
+    tr = retimed
+    assert np.max(np.abs(tr.dq) / d.velocity_limits) <= 1 + RATIO_TOL
+    assert np.max(np.abs(tr.ddq) / d.acceleration_limits) <= 1 + RATIO_TOL
+    assert np.max(np.abs(tr.dddq) / d.jerk_limits) <= 1 + RATIO_TOL
+    dt = 1e-3
+    n = tr.t.shape[0] - 1  # the last step may be shorter: uniform differences up to it
+    q = tr.q[:n]
+    v = np.diff(q, axis=0) / dt
+    a = np.diff(q, 2, axis=0) / dt**2
+    j = np.diff(q, 3, axis=0) / dt**3
+    assert np.max(np.abs(v) / d.velocity_limits) <= 1 + RATIO_TOL
+    assert np.max(np.abs(a) / d.acceleration_limits) <= 1 + RATIO_TOL
+    assert np.max(np.abs(j) / d.jerk_limits) <= 1 + RATIO_TOL
+
+
+def test_rates_are_the_derivatives_of_the_streamed_q(retimed):
+    tr = retimed
+    fd = np.gradient(tr.q, tr.t, axis=0, edge_order=2)
+    assert np.abs(fd - tr.dq)[1:-1].max() < 1e-5
+
+
+def test_feasible_and_near_the_optimum(retimed):
+    rep = retimed.report
+    assert rep.feasible and rep.to_dict()["feasible"] is True
+    assert rep.branch_start == "front/up/noflip"  # the only branch within the position limits
+    assert retimed.t[-1] < WORST_FACTOR * VEL_ACC_OPTIMUM_SO3_S
+    assert any("re-timed" in n for n in rep.notes)
+
+
+def test_the_paper_timing_is_infeasible_and_says_what_helps(arm, so3_path):
+    rep = arm.joint_trajectory(so3_path.sample(1e-3), 0.0).report
+    assert not rep.feasible and any("--retime" in a for a in rep.advice())
+
+
+def test_no_continuous_motion_names_families_times_and_the_working_q2(arm):
+    path = BSplinePath(paper_waypoints(), duration=12.0)
+    with pytest.raises(UnreachableError, match=r"no continuous motion exists with q2 = 0\.523599 rad") as e:
+        arm.retime(path, np.pi / 6)
+    msg = str(e.value)
+    assert "every front branch is out of reach from t = 4.2" in msg and "inside the folded arm" in msg
+    assert "every back branch" in msg and "m outside" in msg and "q2 = 0 rad" in msg
+
+
+def test_bad_dt_is_refused(arm, so3_path):
+    with pytest.raises(InputError, match="dt must be a positive time step"):
+        arm.retime(so3_path, 0.0, dt=0.0)
