@@ -27,9 +27,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
 
-from longarm._checks import as_batch, as_transform
+from longarm._checks import _ORTHONORMAL_TOL, as_batch, as_transform
 from longarm.errors import InputError, RobotDataError, UnreachableError
 from longarm.model import pose_error
 
@@ -136,6 +135,31 @@ class IKResult:
     q2: float
     labels: tuple[str, ...] = BRANCH_LABELS
 
+    @classmethod
+    def _lazy(cls, single: bool, q2: float, lists: tuple) -> IKResult:
+        """A result of one pose whose arrays are made from the kernel's Python lists (see
+        :mod:`longarm.ik_scalar`) when a field is first read; the values are all computed."""
+        self = object.__new__(cls)
+        object.__setattr__(self, "q2", q2)
+        object.__setattr__(self, "_pending", (single, lists))
+        return self
+
+    def __getattr__(self, name: str):
+        # reached only for a field of a _lazy result not read yet: build it, keep it
+        index = _LAZY_FIELDS.get(name)
+        try:
+            single, lists = object.__getattribute__(self, "_pending")
+        except AttributeError:
+            index = None
+        if index is None:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        dtype = _LAZY_DTYPES[index]
+        value = np.array(lists[index], dtype=dtype)
+        shape = (8, 7) if index == 0 else (8,)
+        value = value.reshape(shape if single else (1, *shape))
+        object.__setattr__(self, name, value)
+        return value
+
     def branch(self, label: str) -> np.ndarray:
         """The solution(s) of one branch: (7,) or (N, 7) [rad]."""
         return self.q[..., branch_index(label), :]
@@ -144,6 +168,25 @@ class IKResult:
     def n_valid(self) -> np.ndarray:
         """Number of valid slots per pose: () or (N,)."""
         return self.valid.sum(axis=-1)
+
+
+#: The fields of IKResult._lazy, in the order of ScalarKernel.solve's lists, and their dtypes.
+_LAZY_FIELDS = {
+    name: k
+    for k, name in enumerate(
+        (
+            "q",
+            "valid",
+            "reason",
+            "singularity",
+            "within_limits",
+            "residual_m",
+            "residual_rad",
+            "reach_excess_m",
+        )
+    )
+}
+_LAZY_DTYPES = (np.float64, bool, np.uint8, np.uint8, bool, np.float64, np.float64, np.float64)
 
 
 class PieperIK:
@@ -177,6 +220,10 @@ class PieperIK:
         self.d7 = float(dh[6, 1])
         self.joint2_angles = tuple(data.joint2_angles)
         self.q_lower, self.q_upper = data.q_lower, data.q_upper
+        from longarm.ik_scalar import ScalarKernel  # it imports this module's constants
+
+        self._scalar = ScalarKernel(self)
+        self._q2_canonical = {a: a for a in self.joint2_angles}
 
     def check_q2(self, q2: float) -> float:
         """``q2`` as a float, if it is one of the robot's joint-2 angles; else an error."""
@@ -209,6 +256,28 @@ class PieperIK:
         _checked: bool = False,
     ) -> IKResult:
         """Every branch for a pose (4, 4) or a batch (N, 4, 4); see :meth:`LongArm.ik`."""
+        if (  # the common single call: one float64 pose, no reference (a few us, see ik_scalar)
+            type(T_world_tool) is np.ndarray
+            and T_world_tool.shape == (4, 4)
+            and T_world_tool.dtype == np.float64
+            and q_ref is None
+            and isinstance(q2, float)
+            and (on_unreachable == "raise" or on_unreachable == "nan")
+        ):
+            q2c = self._q2_canonical.get(q2)
+            rows = T_world_tool.tolist()
+            if q2c is not None and self._scalar.accept(rows, _ORTHONORMAL_TOL):
+                lists = self._scalar.solve(rows, q2c, 0.0, 0.0, enforce_limits, residual)
+                if on_unreachable == "raise" and not any(lists[1]):
+                    raise self._unreachable(
+                        0,
+                        T_world_tool[None],
+                        np.array([lists[2]], dtype=np.uint8),
+                        np.array([lists[7]]),
+                        True,
+                        enforce_limits,
+                    )
+                return IKResult._lazy(True, q2c, lists)
         if on_unreachable not in ("raise", "nan"):
             raise InputError(
                 f"on_unreachable must be 'raise' or 'nan', got {on_unreachable!r}",
@@ -221,15 +290,14 @@ class PieperIK:
             T, single = as_transform(T_world_tool, "T_world_tool")
         q2 = self.check_q2(q2)
         n = T.shape[0]
+        if n == 1:
+            return self._solve_one(T, single, q2, q_ref, enforce_limits, residual, on_unreachable)
         if q_ref is None:
             ref = np.zeros((n, 7))
         else:
             ref, _ = as_batch(q_ref, "q_ref", (7,))
             ref = np.broadcast_to(ref, (n, 7))
-        if n == 1:
-            q, valid, reason, sing, excess = _closed_form_single(self, T[0], q2, ref[0])
-        else:
-            q, valid, reason, sing, excess = self._closed_form(T, q2, ref)
+        q, valid, reason, sing, excess = self._closed_form(T, q2, ref)
         within = np.all((q >= self.q_lower - 1e-12) & (q <= self.q_upper + 1e-12), axis=-1) & valid
         if enforce_limits:
             outside = valid & ~within
@@ -238,9 +306,7 @@ class PieperIK:
             valid = valid & within
         res_m = np.full((n, 8), np.nan)
         res_r = np.full((n, 8), np.nan)
-        if residual and n == 1:
-            self._residual_one(q[0], valid[0], T[0], res_m[0], res_r[0])
-        elif residual and valid.any():
+        if residual and valid.any():
             T_fk = self.arm.fk(q[valid])
             T_want = np.broadcast_to(T[:, None], (n, 8, 4, 4))[valid]
             res_m[valid], res_r[valid] = pose_error(T_fk, T_want)
@@ -261,25 +327,22 @@ class PieperIK:
             reach_excess_m=excess,
             q2=q2,
         )
-        if single:
-            result = IKResult(
-                **{
-                    k: (v[0] if isinstance(v, np.ndarray) else v)
-                    for k, v in result.__dict__.items()
-                }
-            )
         return result
 
-    def _residual_one(self, q8, valid8, T, out_m, out_rad) -> None:
-        """FK residuals of one pose's solutions by Pinocchio (faster than numpy for 8)."""
-        model, data, fid = self.arm.model, self.arm.data, self.arm.tool_frame_id
-        target = pin.SE3(T[:3, :3], T[:3, 3])
-        for k in np.flatnonzero(valid8):
-            pin.framesForwardKinematics(model, data, q8[k])
-            err = data.oMf[fid].actInv(target)
-            out_m[k] = math.hypot(*err.translation.tolist())
-            (a, b, c), (d, e, f), (g, h, i) = err.rotation.tolist()
-            out_rad[k] = math.atan2(0.5 * math.hypot(h - f, c - g, d - b), 0.5 * (a + e + i - 1.0))
+    def _solve_one(self, T, single, q2, q_ref, enforce_limits, residual, on_unreachable):
+        """One pose (T of shape (1, 4, 4)) by the scalar kernel, :mod:`longarm.ik_scalar`."""
+        if q_ref is None:
+            ref0 = ref4 = 0.0
+        else:
+            ref, _ = as_batch(q_ref, "q_ref", (7,))
+            if ref.shape[0] != 1:
+                ref = np.broadcast_to(ref, (1, 7))  # the batch path's error for a mismatch
+            ref0, ref4 = float(ref[0, 0]), float(ref[0, 4])
+        lists = self._scalar.solve(T[0].tolist(), q2, ref0, ref4, enforce_limits, residual)
+        if on_unreachable == "raise" and not any(lists[1]):
+            reason = np.array([lists[2]], dtype=np.uint8)
+            raise self._unreachable(0, T, reason, np.array([lists[7]]), single, enforce_limits)
+        return IKResult._lazy(single, q2, lists)
 
     def _unreachable(self, k, T, reason, excess, single, enforce_limits) -> UnreachableError:
         where = "the pose" if single else f"pose {k}"
@@ -389,70 +452,6 @@ def _wrap_inplace(x: np.ndarray) -> None:
     x -= t
 
 
-def _closed_form_single(ik: PieperIK, T: np.ndarray, q2: float, ref: np.ndarray):
-    """The same as ``PieperIK._closed_form`` for one pose, on Python floats (tens of us)."""
-    (r00, _, r02, px), (r10, _, r12, py), (r20, _, r22, pz), _ = T.tolist()
-    rot = (r00, r02, r10, r12, r20, r22)
-    d7 = ik.d7
-    px, py, pz = px - d7 * r02, py - d7 * r12, pz - d7 * r22
-    r = math.hypot(px, py)
-    if r < _SHOULDER_LOCK_M:
-        th1f = float(ref[0]) + ik.offsets[0]
-        c1f, s1f = math.cos(th1f), math.sin(th1f)
-    else:
-        th1f, c1f, s1f = math.atan2(py, px), px / r, py / r
-    shoulder_flag = Singularity.SHOULDER if r < SHOULDER_TOL_M else 0
-    a_ref = float(ref[4]) + ik.offsets[4]
-    ref5 = (a_ref, math.cos(a_ref), math.sin(a_ref))
-    rows, valid, reason, sing, excess = [], [], [], [], []
-    nan7 = [math.nan] * 7
-    for shoulder in (0, 1):
-        sgn = 1.0 - 2.0 * shoulder
-        sh = _shoulder(_MATH, ik, q2, th1f + shoulder * math.pi, sgn * c1f, sgn * s1f, px, py, pz)
-        s4, (ok, exc, is_far) = sh[7], sh[-3:]
-        m = _shoulder_rotation(sh[1], sh[2], rot)
-        for elbow in (0, 1):
-            q_a, q_b, sb = _elbow_wrist(_MATH, ik, q2, shoulder, elbow, ref5, sh, m)
-            flags = shoulder_flag | (Singularity.ELBOW if s4 < SINGULAR_SIN_TOL else 0)
-            flags |= Singularity.WRIST if sb < SINGULAR_SIN_TOL else 0
-            rows += [q_a, q_b] if ok else [nan7, nan7]
-            valid += [ok, ok]
-            reason += [
-                IKFailure.OK
-                if ok
-                else (IKFailure.WRIST_TOO_FAR if is_far else IKFailure.WRIST_TOO_CLOSE)
-            ] * 2
-            sing += [int(flags) if ok else 0] * 2
-            excess += [exc, exc]
-    q = wrap_angle(np.array(rows))
-    return (
-        q[None],
-        np.array([valid]),
-        np.array([reason], dtype=np.uint8),
-        np.array([sing], dtype=np.uint8),
-        np.array([excess]),
-    )
-
-
-class _MathNS:
-    """The few functions the kernel needs, on Python floats (the single-pose fast path)."""
-
-    atan2 = staticmethod(math.atan2)
-    hypot = staticmethod(math.hypot)
-    sqrt = staticmethod(math.sqrt)
-    cos = staticmethod(math.cos)
-    sin = staticmethod(math.sin)
-    maximum = staticmethod(max)
-
-    @staticmethod
-    def clip(x: float, lo: float, hi: float) -> float:
-        return lo if x < lo else hi if x > hi else x
-
-    @staticmethod
-    def where(cond: bool, a: float, b: float) -> float:
-        return a if cond else b
-
-
 class _NumpyNS:
     """The same functions on numpy arrays (the batch path)."""
 
@@ -466,7 +465,7 @@ class _NumpyNS:
     where = staticmethod(np.where)
 
 
-_MATH, _NP = _MathNS(), _NumpyNS()
+_NP = _NumpyNS()
 
 
 def _shoulder(xp, ik: PieperIK, q2, th1, c1, s1, px, py, pz):
