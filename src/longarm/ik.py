@@ -30,7 +30,7 @@ import numpy as np
 
 from longarm._checks import _ORTHONORMAL_TOL, as_batch, as_transform
 from longarm.errors import InputError, RobotDataError, UnreachableError
-from longarm.model import pose_error
+from longarm.ik_residual import fk_residual
 
 if TYPE_CHECKING:
     from longarm.model import LongArm
@@ -304,12 +304,11 @@ class PieperIK:
             q[outside] = np.nan
             reason[outside] = IKFailure.OUTSIDE_LIMITS
             valid = valid & within
-        res_m = np.full((n, 8), np.nan)
-        res_r = np.full((n, 8), np.nan)
-        if residual and valid.any():
-            T_fk = self.arm.fk(q[valid])
-            T_want = np.broadcast_to(T[:, None], (n, 8, 4, 4))[valid]
-            res_m[valid], res_r[valid] = pose_error(T_fk, T_want)
+        res_m = np.full((8, n), np.nan)  # slot-major, as the kernel's arrays; returned as (n, 8)
+        res_r = np.full((8, n), np.nan)
+        if residual and valid.any():  # NaN q (no solution) gives NaN residuals
+            fk_residual(self, q.transpose(2, 1, 0), T, res_m, res_r)
+        res_m, res_r = res_m.T, res_r.T
         if on_unreachable == "raise":
             none = ~valid.any(axis=1)
             if none.any():
