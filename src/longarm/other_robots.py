@@ -171,6 +171,7 @@ def solve_ik_path(
     max_iterations: int = IK_MAX_ITERATIONS,
     damping: float = IK_DAMPING,
     on_failure: str = "raise",
+    clip_to_limits: bool = True,
 ) -> IKPathResult:
     """Damped-least-squares IK at every pose (N, 4, 4), warm-started from the previous one.
 
@@ -178,6 +179,9 @@ def solve_ik_path(
     ``Jlog6``), damped by ``damping``, at most ``IK_MAX_ITERATION_STEP`` per joint, and clips q
     to the model's position limits (so the model's joints must be plain revolute or prismatic
     ones, nq = nv, as the UR5's and the Panda's are).
+
+    ``clip_to_limits=False`` leaves q unclipped (for joints that turn through their modelled
+    +-pi limits, or to compare with a solver that ignores limits).
 
     Args:
         model: Pinocchio model; tool_frame: name of the frame to place.
@@ -224,7 +228,9 @@ def solve_ik_path(
             big = np.max(np.abs(dq))
             if big > IK_MAX_ITERATION_STEP:  # trust region: far from the solution, go slowly
                 dq *= IK_MAX_ITERATION_STEP / big
-            q = np.clip(pin.integrate(model, q, dq), lo, hi)
+            q = pin.integrate(model, q, dq)
+            if clip_to_limits:
+                q = np.clip(q, lo, hi)
         out[k] = q
         iters[k] = it
         M = data.oMf[fid]
