@@ -252,3 +252,171 @@ def test_bad_pose_input(arm, bad, pattern):
         arm.ik(bad, 0.0)
     with pytest.raises(InputError, match=pattern.replace("T_world_tool", "T_world_tool")):
         arm.ik(np.stack([np.eye(4), bad]) if bad.shape == (4, 4) else bad[None], 0.0)
+
+
+# ---------------------------------------------------------------- fast paths vs the reference
+#: Fast path and reference batch path agree to this (q [rad], residuals [m, rad], excess [m]).
+SAME_TOL = 1e-12
+
+
+def _mixed_poses(arm, rng, q2, n=60):
+    """Seeded poses of every kind: random, singular and near-singular (wrist, stretched, folded),
+    wrist centre on the joint-1 axis, and unreachable (too far, too close)."""
+    q = rng.uniform(-np.pi, np.pi, size=(n, 7))
+    q[:, 1] = q2
+    cases = [q]
+    for joint, centre in ((5, np.pi / 2), (5, -np.pi / 2), (3, -np.pi / 2), (3, np.pi / 2)):
+        for offset in (0.0, NEAR, -NEAR):
+            qc = q[:10].copy()
+            qc[:, joint] = centre + offset
+            cases.append(qc)
+    T = [arm.fk(np.concatenate(cases))]
+    # on the joint-1 axis (theta2 = q2 - pi/2): L3 cos(phi3) + L4 cos(phi3 + theta4) = -L2 cos(theta2)
+    L2, L3, L4 = arm.ik_solver.L2, arm.ik_solver.L3, arm.ik_solver.L4
+    th2 = q2 - np.pi / 2
+    phi3 = -np.pi / 2 + rng.uniform(-0.3, 0.3, size=10)
+    th4 = np.arccos((-L2 * np.cos(th2) - L3 * np.cos(phi3)) / L4) - phi3
+    qa = np.zeros((10, 7))
+    qa[:, 0] = rng.uniform(-np.pi, np.pi, size=10)
+    qa[:, 1] = q2
+    qa[:, 2] = phi3 - th2
+    qa[:, 3] = th4 - np.pi / 2
+    qa[:, 4:] = rng.uniform(-np.pi, np.pi, size=(10, 3))
+    assert np.abs(arm.wrist_centre(qa)[:, :2]).max() < 1e-9
+    T.append(arm.fk(qa))
+    far, close = np.tile(np.eye(4), (2, 1, 1)), np.tile(np.eye(4), (2, 1, 1))
+    far[0, :3, 3], far[1, :3, 3] = [30.0, 0.0, 5.0], [0.0, -25.0, 1.0]
+    # the wrist centre at joint 3 (and 0.1 m from it), the tool pointing up: inside the folded
+    # arm of the front shoulder (for q2 != 0 the back shoulder reaches it)
+    joint3 = np.array([L2 * np.cos(th2), 0.0, arm.ik_solver.d1 - L2 * np.sin(th2)])
+    close[:, :3, 3] = joint3 + [0.0, 0.0, arm.ik_solver.d7]
+    close[1, :3, 3] += [0.1, 0.0, 0.0]
+    T += [far, close]
+    return np.concatenate(T)
+
+
+def _assert_same(one, batch, k):
+    np.testing.assert_allclose(one.q, batch.q[k], atol=SAME_TOL, rtol=0, equal_nan=True)
+    for name in ("valid", "reason", "singularity", "within_limits"):
+        got, want = getattr(one, name), getattr(batch, name)[k]
+        assert got.dtype == want.dtype and got.shape == want.shape, name
+        np.testing.assert_array_equal(got, want, err_msg=name)
+    for name in ("residual_m", "residual_rad", "reach_excess_m"):
+        np.testing.assert_allclose(
+            getattr(one, name), getattr(batch, name)[k], atol=SAME_TOL, rtol=0, equal_nan=True
+        )
+    assert one.q2 == batch.q2 and one.labels == batch.labels
+
+
+@pytest.mark.parametrize("q2_index", [0, 1, 2])
+@pytest.mark.parametrize(
+    "options",
+    [{}, {"enforce_limits": True}, {"residual": False}],
+    ids=["default", "limits", "no-residual"],
+)
+def test_single_pose_paths_match_the_batch_kernel(arm, q2_index, options):
+    """The scalar kernel (one (4, 4) pose; also a batch of 1 and a q_ref) gives the batch
+    kernel's q, flags, reasons and residuals, over every kind of pose and every q2."""
+    q2 = arm.joint2_angles[q2_index]
+    T = _mixed_poses(arm, np.random.default_rng(70 + q2_index), q2)
+    batch = arm.ik(T, q2, on_unreachable="nan", **options)
+    assert (~batch.valid.any(axis=1)).sum() >= 2, "unreachable poses are in the sample"
+    assert (batch.reason == IKFailure.WRIST_TOO_FAR).any()
+    assert (batch.reason == IKFailure.WRIST_TOO_CLOSE).any()
+    assert (batch.singularity & Singularity.SHOULDER).any()
+    assert (batch.singularity & Singularity.WRIST).any() and (batch.singularity & Singularity.ELBOW).any()
+    ref = np.zeros(7)
+    for k in range(T.shape[0]):
+        one = arm.ik(T[k], q2, on_unreachable="nan", **options)
+        assert one.q.shape == (8, 7) and one.valid.shape == (8,)
+        _assert_same(one, batch, k)
+        if k % 7 == 0:  # the other single-pose entries: a batch of one, a reference, a list
+            b1 = arm.ik(T[k : k + 1], q2, on_unreachable="nan", **options)
+            assert b1.q.shape == (1, 8, 7)
+            _assert_same(
+                type(b1)(**{f: (v[0] if isinstance(v, np.ndarray) else v) for f, v in _fields(b1)}),
+                batch,
+                k,
+            )
+            _assert_same(arm.ik(T[k], q2, q_ref=ref, on_unreachable="nan", **options), batch, k)
+            _assert_same(arm.ik(T[k].tolist(), q2, on_unreachable="nan", **options), batch, k)
+
+
+def _fields(result):
+    import dataclasses
+
+    return [(f.name, getattr(result, f.name)) for f in dataclasses.fields(result)]
+
+
+def test_single_pose_with_a_reference_matches_the_batch(arm):
+    """The free angles at exact singularities come from q_ref on both paths."""
+    q = np.array([0.3, 0.0, 0.4, -0.2, 0.7, np.pi / 2, -0.5])
+    T = arm.fk(q)
+    ref = np.array([0.0, 0.0, 0.0, 0.0, 1.1, 0.0, 0.0])
+    batch = arm.ik(np.stack([T, T]), 0.0, q_ref=ref)
+    _assert_same(arm.ik(T, 0.0, q_ref=ref), batch, 0)
+
+
+def test_single_pose_result_reads_like_a_plain_one(arm):
+    """The single-pose result builds its arrays on first read; it compares, prints, copies and
+    pickles as a result built from arrays."""
+    import copy
+    import dataclasses
+    import pickle
+
+    T = arm.fk(np.array([0.1, 0.0, 0.2, 0.3, -0.4, 0.5, 0.6]))
+    one = arm.ik(T, 0.0)
+    plain = type(one)(**dict(_fields(arm.ik(T, 0.0))))
+    assert repr(one) == repr(plain)
+    for other in (copy.deepcopy(arm.ik(T, 0.0)), pickle.loads(pickle.dumps(arm.ik(T, 0.0)))):
+        for name, value in _fields(plain):
+            np.testing.assert_array_equal(getattr(other, name), value)
+    replaced = dataclasses.replace(arm.ik(T, 0.0), q2=0.0)
+    np.testing.assert_array_equal(replaced.residual_m, plain.residual_m)
+    assert one.n_valid == 8 and one.branch("back/down/flip").shape == (7,)
+    with pytest.raises(AttributeError):
+        _ = one.no_such_field
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        one.q = None
+
+
+def test_batch_residuals_are_the_fk_error(arm):
+    """The factored residuals equal the pose error of the full FK of every solution."""
+    from longarm.model import pose_error
+
+    T = _mixed_poses(arm, np.random.default_rng(31), 0.0)
+    res = arm.ik(T, 0.0, on_unreachable="nan")
+    v = res.valid
+    dp, dr = pose_error(arm.fk(res.q[v]), np.broadcast_to(T[:, None], (*v.shape, 4, 4))[v])
+    np.testing.assert_allclose(res.residual_m[v], dp, atol=SAME_TOL, rtol=0)
+    np.testing.assert_allclose(res.residual_rad[v], dr, atol=SAME_TOL, rtol=0)
+    assert np.isnan(res.residual_m[~v]).all() and np.isnan(res.residual_rad[~v]).all()
+
+
+@pytest.mark.parametrize("delta", [1e-9, 1e-3, 0.5])
+def test_residuals_detect_a_wrong_joint_value(arm, delta):
+    """A perturbed joint (any joint, any slot, shared or not) shows up in the residual as the
+    FK error Pinocchio computes for it."""
+    from longarm.ik_residual import fk_residual
+
+    rng = np.random.default_rng(41)
+    q = rng.uniform(-np.pi, np.pi, size=(40, 7))
+    q[:, 1] = 0.0
+    T = arm.fk(q)
+    sol = arm.ik(T, 0.0).q.copy()  # (40, 8, 7)
+    slots = rng.integers(0, 8, size=40)
+    joints = rng.choice([0, 2, 3, 4, 5, 6], size=40)
+    sol[np.arange(40), slots, joints] += delta
+    out_m, out_r = np.full((8, 40), np.nan), np.full((8, 40), np.nan)
+    fk_residual(arm.ik_solver, sol.transpose(2, 1, 0), T, out_m, out_r)
+    model, data, fid = arm.model, arm.data, arm.tool_frame_id
+    for i in range(40):
+        target = pin.SE3(T[i, :3, :3], T[i, :3, 3])
+        for k in range(8):
+            pin.framesForwardKinematics(model, data, sol[i, k])
+            err = data.oMf[fid].actInv(target)
+            e_m = np.linalg.norm(err.translation)
+            e_r = np.linalg.norm(pin.log3(err.rotation))
+            assert out_m[k, i] == pytest.approx(e_m, rel=1e-9, abs=1e-13)
+            assert out_r[k, i] == pytest.approx(e_r, rel=1e-9, abs=1e-13)
+        assert out_m[slots[i], i] + out_r[slots[i], i] > 0.1 * delta  # the wrong one is seen

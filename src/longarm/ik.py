@@ -395,7 +395,7 @@ class PieperIK:
         pA = T[:, :3, 3] - self.d7 * T[:, :3, 2]
         R = T[:, :3, :3]
         rot = (R[:, 0, 0], R[:, 0, 2], R[:, 1, 0], R[:, 1, 2], R[:, 2, 0], R[:, 2, 2])
-        r = np.hypot(pA[:, 0], pA[:, 1])
+        r = _hypot(pA[:, 0], pA[:, 1])
         locked = r < _SHOULDER_LOCK_M
         th1f = np.arctan2(pA[:, 1], pA[:, 0])
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -451,11 +451,17 @@ def _wrap_inplace(x: np.ndarray) -> None:
     x -= t
 
 
+def _hypot(x, y):
+    """sqrt(x^2 + y^2) by its formula (no over/underflow at these magnitudes): correctly rounded
+    operations only, so the scalar kernel (:mod:`longarm.ik_scalar`) gets the same floats."""
+    return np.sqrt(x * x + y * y)
+
+
 class _NumpyNS:
     """The same functions on numpy arrays (the batch path)."""
 
     atan2 = staticmethod(np.arctan2)
-    hypot = staticmethod(np.hypot)
+    hypot = staticmethod(_hypot)
     sqrt = staticmethod(np.sqrt)
     cos = staticmethod(np.cos)
     sin = staticmethod(np.sin)

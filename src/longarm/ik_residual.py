@@ -32,9 +32,7 @@ def _same(a: np.ndarray, b: np.ndarray) -> bool:
     return a is b or np.array_equal(a.view(np.int64), b.view(np.int64))
 
 
-def fk_residual(
-    ik, qj: np.ndarray, T: np.ndarray, out_m: np.ndarray, out_rad: np.ndarray
-) -> None:
+def fk_residual(ik, qj: np.ndarray, T: np.ndarray, out_m: np.ndarray, out_rad: np.ndarray) -> None:
     """FK error of the solutions ``qj`` (7, S, N) (joint-major, S slots, NaN where none) against
     the poses ``T`` (N, 4, 4), written into ``out_m``, ``out_rad`` (S, N) (NaN where q is NaN).
 

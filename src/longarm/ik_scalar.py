@@ -1,5 +1,10 @@
 """The Pieper IK of one pose on Python floats: the single-pose fast path of :mod:`longarm.ik`.
 
+The operations are those of the batch kernel, in the same order, so that the results agree to
+an ulp or so (``math.atan2`` and numpy's vectorised ``arctan2`` can differ in the last bit;
+everything feeding an ill-conditioned step -- sqrt, products, quotients -- is correctly rounded
+and bit for bit the same).
+
 The batched numpy kernel (``PieperIK._closed_form``) is the reference; this is the same
 arithmetic, written out for one pose with the ``math`` module (no numpy temporaries, constants
 precomputed once per arm), and the FK residual of every solution evaluated from the returned
@@ -113,7 +118,7 @@ class ScalarKernel:
         shoulder's terms come from its q1, once; the arm's from q1..q4, once per elbow; the
         wrist's per slot: every slot's own angles enter, nothing is taken from the solver.
         """
-        atan2, hypot, sqrt, cos, sin = math.atan2, math.hypot, math.sqrt, math.cos, math.sin
+        atan2, sqrt, cos, sin = math.atan2, math.sqrt, math.cos, math.sin
         ceil = math.ceil
         off0, off1, off2, off3, off4, off5, off6 = self.off
         d1, L2, L3, L4, d7 = self.d1, self.L2, self.L3, self.L4, self.d7
@@ -121,7 +126,7 @@ class ScalarKernel:
         hi0, _, hi2, hi3, hi4, hi5, hi6 = self.hi
         (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz), _ = rows
         ax, ay, az = px - d7 * r02, py - d7 * r12, pz - d7 * r22
-        r = hypot(ax, ay)
+        r = sqrt(ax * ax + ay * ay)
         if r < _SHOULDER_LOCK_M:
             th1f = ref0 + off0
             c1f, s1f = cos(th1f), sin(th1f)
@@ -148,7 +153,7 @@ class ScalarKernel:
             else:
                 th1, c1, s1 = th1f, c1f, s1f
             dx = (ax * c1 + ay * s1) - L2c2
-            D = hypot(dx, dy)
+            D = sqrt(dx * dx + dy * dy)
             far = D - L34
             close = dL - D
             exc = far if far > close else close
@@ -174,7 +179,7 @@ class ScalarKernel:
             s4 = sqrt(heron) / two34
             c4 = (D * D - L3 * L3 - L4 * L4) / two34
             c4 = -1.0 if c4 < -1.0 else 1.0 if c4 > 1.0 else c4
-            h4 = hypot(s4, c4)
+            h4 = sqrt(s4 * s4 + c4 * c4)
             Ds = D if D > 1e-300 else 1e-300
             psi, cpsi, spsi = atan2(dy, dx), dx / Ds, dy / Ds
             th4_abs, s4, c4 = atan2(s4, c4), s4 / h4, c4 / h4
@@ -196,7 +201,7 @@ class ScalarKernel:
             # the two elbows differ in the sign of by (and of theta4): the products are shared,
             # the same floats as the batch kernel's (a negated factor negates a product exactly)
             bx, by_abs = L3 + L4 * c4, L4 * s4
-            hb = hypot(bx, by_abs)
+            hb = sqrt(bx * bx + by_abs * by_abs)
             cb, sb_, cs, ss = cpsi * bx, spsi * bx, cpsi * by_abs, spsi * by_abs
             for sign in (1.0, -1.0) if shoulder == 0 else (-1.0, 1.0):  # elbow up, down
                 th4 = sign * th4_abs
@@ -210,7 +215,7 @@ class ScalarKernel:
                     cp, sp = ux * c4 + uy * s4, uy * c4 - ux * s4
                 w02, w12, w22 = cp * m02 - sp * r22, -sp * m02 - cp * r22, m12
                 w00, w10, w20 = cp * m00 - sp * r20, -sp * m00 - cp * r20, m10
-                sb = hypot(w02, w12)
+                sb = sqrt(w02 * w02 + w12 * w12)
                 b = atan2(sb, w22)
                 if sb < _WRIST_LOCK_SIN:
                     a = ref4 + off4
