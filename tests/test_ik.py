@@ -324,7 +324,9 @@ def test_single_pose_paths_match_the_batch_kernel(arm, q2_index, options):
     assert (batch.reason == IKFailure.WRIST_TOO_FAR).any()
     assert (batch.reason == IKFailure.WRIST_TOO_CLOSE).any()
     assert (batch.singularity & Singularity.SHOULDER).any()
-    assert (batch.singularity & Singularity.WRIST).any() and (batch.singularity & Singularity.ELBOW).any()
+    assert (batch.singularity & Singularity.WRIST).any() and (
+        batch.singularity & Singularity.ELBOW
+    ).any()
     ref = np.zeros(7)
     for k in range(T.shape[0]):
         one = arm.ik(T[k], q2, on_unreachable="nan", **options)
