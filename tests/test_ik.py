@@ -289,7 +289,7 @@ def _mixed_poses(arm, rng, q2, n=60):
     # the wrist centre at joint 3 (and 0.1 m from it), the tool pointing up: inside the folded
     # arm of the front shoulder (for q2 != 0 the back shoulder reaches it)
     joint3 = np.array([L2 * np.cos(th2), 0.0, arm.ik_solver.d1 - L2 * np.sin(th2)])
-    close[:, :3, 3] = joint3 + [0.0, 0.0, arm.ik_solver.d7]
+    close[:, :3, 3] = joint3 + np.array([0.0, 0.0, arm.ik_solver.d7])
     close[1, :3, 3] += [0.1, 0.0, 0.0]
     T += [far, close]
     return np.concatenate(T)

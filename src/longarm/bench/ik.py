@@ -33,6 +33,7 @@ import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -107,7 +108,7 @@ def paper_path_poses(dt: float = 1e-3) -> np.ndarray:
 def _one_thread():
     """threadpoolctl's 1-thread limit for BLAS/OpenMP pools, and a note saying what was done."""
     try:
-        from threadpoolctl import threadpool_limits
+        from threadpoolctl import threadpool_limits  # type: ignore[import-not-found]
     except ImportError:
         env = {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
         return contextlib.nullcontext(), (
@@ -213,7 +214,7 @@ def _rtb_runner(arm: LongArm, T: np.ndarray, q0: np.ndarray):
             parts.append(ET.tx(row.a))
         if row.alpha:
             parts.append(ET.Rx(row.alpha))
-    ets = rtb.ETS(parts)
+    ets = rtb.ETS(parts)  # type: ignore[operator]  # the class, re-exported
     free = [0, 2, 3, 4, 5, 6]
     start = q0[free].copy()
     n = T.shape[0]
@@ -280,7 +281,9 @@ def run(
             missing.append(
                 "roboticstoolbox-python not installed (pip install roboticstoolbox-python)"
             )
-        results = {name: f() for name, f in runs.items()}  # the solutions (and the warm-up)
+        results: dict[str, Any] = {
+            name: f() for name, f in runs.items()
+        }  # the solutions (and the warm-up)
         times = _interleaved(runs, rounds)
 
         rows: list[BenchRow] = []
@@ -321,12 +324,12 @@ def run(
                     f"{n_ls} least-squares solutions left out",
                 )
             )
-        for name, label, sol in (
-            ("clik", "Pinocchio CLIK (DLS, other_robots)", clik_sol),
-            ("rtb", "roboticstoolbox ETS.ik_LM", rtb_sol if "rtb" in runs else None),
-        ):
-            if name not in runs:
-                continue
+        iterative: list[tuple[str, str, Callable[[Any], tuple[np.ndarray, int]]]] = [
+            ("clik", "Pinocchio CLIK (DLS, other_robots)", clik_sol)
+        ]
+        if "rtb" in runs:
+            iterative.append(("rtb", "roboticstoolbox ETS.ik_LM", rtb_sol))
+        for name, label, sol in iterative:
             q, failures = sol(results[name])
             idx = np.arange(n)
             e_m, e_r, near = _accuracy(arm, q, idx, T, ref)
