@@ -15,7 +15,9 @@ from longarm.errors import InputError
 
 __all__ = ["as_batch", "as_finite_array", "as_rotation", "as_transform"]
 
-_ORTHONORMAL_TOL = 1e-9
+#: A rotation matrix is orthonormal when |R^T R - I| and |det R - 1| are below this.
+ORTHONORMAL_TOL = 1e-9
+_ORTHONORMAL_TOL = ORTHONORMAL_TOL
 
 
 def as_finite_array(
