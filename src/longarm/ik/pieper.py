@@ -45,62 +45,25 @@ __all__ = [
     "wrap_angle",
 ]
 
-#: Labels of the 8 slots: shoulder front/back x elbow up/down x wrist noflip/flip.
-BRANCH_LABELS: tuple[str, ...] = tuple(
-    f"{s}/{e}/{w}" for s in ("front", "back") for e in ("up", "down") for w in ("noflip", "flip")
+from longarm.ik.branches import (  # noqa: E402  (re-exported: the IK's public vocabulary)
+    _SHOULDER_LOCK_M,
+    _TINY,
+    _TWO_PI,
+    _WRIST_LOCK_SIN,
+    BRANCH_LABELS,
+    REACH_TOL_M,
+    SHOULDER_TOL_M,
+    SINGULAR_SIN_TOL,
+    IKFailure,
+    Singularity,
+    branch_index,
+    wrap_angle,
 )
 
-#: Wrist centre within this of the reachable annulus counts as on its edge [m].
-REACH_TOL_M = 1e-10
-#: sin(elbow) / sin(theta6) below this: flagged near-singular (stretched/folded arm, wrist).
-SINGULAR_SIN_TOL = 1e-6
-#: Wrist centre closer than this to the joint-1 axis: flagged shoulder-singular [m].
-SHOULDER_TOL_M = 1e-6
-#: Below these the free angle is numerically undetermined and taken from the reference; the
-#: pose error this costs is at most about pi times the value (sin theta6), or twice it [m].
-_WRIST_LOCK_SIN = 1e-13
-_SHOULDER_LOCK_M = 1e-13
-_TWO_PI = 2.0 * np.pi
-_TINY = 1e-300  # divides by max(x, _TINY) where x = 0 is possible but the quotient then unused
 #: Poses per chunk of the batch kernel (keeps its temporaries in cache).
 _CHUNK = 4096
 #: q2 matches one of the robot's joint-2 angles to this [rad].
 _Q2_TOL = 1e-9
-
-
-class IKFailure(enum.IntEnum):
-    """Why a slot holds no solution (``IKResult.reason``)."""
-
-    OK = 0
-    WRIST_TOO_FAR = 1  #: wrist centre beyond the stretched arm
-    WRIST_TOO_CLOSE = 2  #: wrist centre inside the folded arm's inner circle
-    OUTSIDE_LIMITS = 3  #: solution exists but violates a joint position limit (only if enforced)
-
-
-class Singularity(enum.IntFlag):
-    """Singular cases of a solution (``IKResult.singularity``), a bit set."""
-
-    NONE = 0
-    SHOULDER = 1  #: wrist centre on the joint-1 axis: q1 free
-    ELBOW = 2  #: arm stretched or folded: elbow up and down coincide
-    WRIST = 4  #: joint 5 and joint 7 axes aligned: only q5 +- q7 determined
-
-
-def wrap_angle(x: np.ndarray) -> np.ndarray:
-    """Angles wrapped to (-pi, pi] [rad]; angles already in that range are returned unchanged."""
-    return x - _TWO_PI * np.ceil((x - np.pi) / _TWO_PI)
-
-
-def branch_index(label: str) -> int:
-    """Slot index of a branch label such as ``"front/up/noflip"``."""
-    try:
-        return BRANCH_LABELS.index(label)
-    except ValueError:
-        raise InputError(
-            f"unknown branch label {label!r}; expected one of {list(BRANCH_LABELS)}",
-            value=label,
-            field="branch",
-        ) from None
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from longarm.ik.pieper import (
+from longarm.ik.branches import (
     _SHOULDER_LOCK_M,
     _TWO_PI,
     _WRIST_LOCK_SIN,

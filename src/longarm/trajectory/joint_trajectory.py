@@ -21,6 +21,7 @@ import numpy as np
 
 from longarm.errors import InputError
 from longarm.geometry.se3 import pose_error
+from longarm.ik.branches import SHOULDER_LOCK_M, WRIST_LOCK_SIN
 from longarm.ik.path_following import DEFAULT_MAX_STEP, IKPathResult, solve_path
 from longarm.robot.urdf import TOOL_FRAME
 from longarm.trajectory.rates import WristRates
@@ -58,12 +59,6 @@ FREE_JOINTS = (0, 2, 3, 4, 5, 6)
 #: The arm joints (1, 3, 4) and the wrist joints (5, 6, 7, axes meeting at the wrist centre).
 ARM_JOINTS = (0, 2, 3)
 WRIST_JOINTS = (4, 5, 6)
-#: Where the IK holds a free angle (it takes it from its reference, see
-#: :mod:`longarm.ik.pieper`): |sin theta6| below this (wrist, q5 free) and the wrist centre this
-#: close to the joint-1 axis (shoulder, q1 free; [m], scaled by the robot's reach). There the
-#: free angle's rate is zero and the other joints' rates solve the remaining equations.
-WRIST_LOCK_SIN = 1e-13
-SHOULDER_LOCK_M = 1e-13
 #: Joint speed above which a step between samples counts as a jump, not motion [rad/s]: with
 #: coarse sampling the allowed step grows with dt (from ik_path's 0.2 rad, up to 1 rad).
 MAX_JOINT_RATE = 100.0
@@ -249,13 +244,13 @@ def _free_angle_rates(
     dq: np.ndarray,
     ddq: np.ndarray,
 ) -> None:
-    """At samples where the IK holds a free angle, its rate is zero and the other joints solve
+    """At samples where the IK holds a free angle (|sin theta6| below
+    :data:`~longarm.ik.branches.WRIST_LOCK_SIN`: q5; the wrist centre within
+    :data:`~longarm.ik.branches.SHOULDER_LOCK_M` of the joint-1 axis: q1), its rate is zero and the other joints solve
     the twist by least squares (the system is consistent there); dq, ddq are fixed in place."""
     off6 = arm.robot_data.dh_array[5, 0]
     wrist = np.abs(np.sin(q[:, 5] + off6)) < WRIST_LOCK_SIN
-    shoulder = np.hypot(p_wrist[:, 0], p_wrist[:, 1]) < SHOULDER_LOCK_M * length_scale(
-        arm.robot_data
-    )
+    shoulder = np.hypot(p_wrist[:, 0], p_wrist[:, 1]) < SHOULDER_LOCK_M
     rows = np.flatnonzero(wrist | shoulder)
     if rows.size == 0:
         return
