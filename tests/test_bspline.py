@@ -1,15 +1,17 @@
-"""longarm.path.bspline: the paper's matrix form against Cox-de Boor and de Boor, partition of unity,
-clamped ends, C^(p-1) at knots, local control, and the well-conditioned through-targets solve."""
+"""longarm.path.bspline: the paper's matrix form against scipy's general B-spline (de Boor),
+the power form of a general spline, clamped ends, C^(p-1) at knots, the cumulative basis, and the
+well-conditioned through-targets solve."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.interpolate import BSpline
 
 from longarm import InputError
 from longarm.path import bspline as bs
 
-#: Two evaluations of the same spline (matrix form, Cox-de Boor, de Boor): rounding only.
+#: Two evaluations of the same spline (matrix form, scipy's de Boor): rounding only.
 CROSS_CHECK_TOL = 1e-12
 #: Interpolated values vs the data.
 INTERP_TOL = 1e-12
@@ -45,45 +47,47 @@ def test_uniform_basis_matrix_partition_of_unity_and_positivity(p):
     assert values.min() >= -CROSS_CHECK_TOL
 
 
-@pytest.mark.parametrize("p", DEGREES)
-def test_cox_de_boor_partition_of_unity_on_random_knots(rng, p):
-    knots = _random_clamped_knots(rng, 12, p)
-    t = np.concatenate([rng.uniform(0.0, 10.0, 500), knots[p:-p], [0.0, 10.0]])
-    B = bs.basis_functions(knots, p, t)
-    np.testing.assert_allclose(B.sum(axis=1), 1.0, atol=CROSS_CHECK_TOL)
-    assert B.min() >= -CROSS_CHECK_TOL
-    for nu in range(1, p + 2):  # derivatives of the constant 1 vanish
-        D = bs.basis_functions(knots, p, t, nu)
-        scale = max(1.0, np.abs(D).max())
-        np.testing.assert_allclose(D.sum(axis=1), 0.0, atol=CROSS_CHECK_TOL * scale)
+def _basis(knots: np.ndarray, p: int, t: np.ndarray, nu: int = 0) -> np.ndarray:
+    """All basis functions (or their nu-th derivatives) at t by scipy, (N, n)."""
+    n = knots.size - p - 1
+    return BSpline(knots, np.eye(n), p)(t, nu)
 
 
 @pytest.mark.parametrize("p", (2, 3, 4, 5, 6))
-def test_matrix_form_equals_cox_de_boor_and_de_boor(rng, p):
+def test_matrix_form_equals_scipys_general_spline(rng, p):
+    """The paper's reproduction (Eqs. 5-13) against scipy's de Boor on the equivalent knots."""
     ctrl = rng.normal(size=(9, 3))
     duration = 7.0
     pp = bs.PiecewisePolynomial.from_matrix_form(ctrl, p, duration)
     knots = bs.uniform_knots(9, p, duration)
+    spl = BSpline(knots, ctrl, p)
     t = np.concatenate([np.linspace(0.0, duration, 1001), rng.uniform(0.0, duration, 100)])
     values = pp.evaluate(t, p)
     for nu in range(p + 1):
-        np.testing.assert_allclose(
-            values[nu], bs.evaluate(knots, ctrl, p, t, nu), atol=CROSS_CHECK_TOL * 10**nu
-        )
-    np.testing.assert_allclose(values[0], bs.de_boor(knots, ctrl, p, t), atol=CROSS_CHECK_TOL)
+        np.testing.assert_allclose(values[nu], spl(t, nu), atol=CROSS_CHECK_TOL * 10**nu)
     other = bs.PiecewisePolynomial.from_bspline(knots, ctrl, p)
     np.testing.assert_allclose(other.coeffs, pp.coeffs, atol=CROSS_CHECK_TOL)
 
 
-def test_general_spline_cox_de_boor_equals_de_boor_and_power_form(rng):
+def test_power_form_of_a_general_spline_equals_scipy(rng):
     for p in (3, 4, 5):
         knots = _random_clamped_knots(rng, 15, p)
         ctrl = rng.normal(size=(15, 2))
-        t = rng.uniform(0.0, 10.0, 300)
-        cdb = bs.evaluate(knots, ctrl, p, t)
-        np.testing.assert_allclose(bs.de_boor(knots, ctrl, p, t), cdb, atol=CROSS_CHECK_TOL)
+        t = np.concatenate([rng.uniform(0.0, 10.0, 300), [0.0, 10.0]])
         pp = bs.PiecewisePolynomial.from_bspline(knots, ctrl, p)
-        np.testing.assert_allclose(pp.evaluate(t, 0)[0], cdb, atol=1e-10)
+        spl = BSpline(knots, ctrl, p)
+        for nu in range(3):
+            np.testing.assert_allclose(pp.evaluate(t, nu)[nu], spl(t, nu), atol=1e-10 * 10**nu)
+
+
+def test_power_form_skips_repeated_interior_knots(rng):
+    p = 3
+    knots = bs.clamped_knots([2.0, 5.0, 5.0, 7.0], p, 0.0, 10.0)
+    ctrl = rng.normal(size=(knots.size - p - 1, 3))
+    pp = bs.PiecewisePolynomial.from_bspline(knots, ctrl, p)
+    np.testing.assert_array_equal(pp.breaks, [0.0, 2.0, 5.0, 7.0, 10.0])
+    t = rng.uniform(0.0, 10.0, 200)
+    np.testing.assert_allclose(pp.evaluate(t, 0)[0], BSpline(knots, ctrl, p)(t), atol=1e-10)
 
 
 def test_paper_eqs_9_to_13_literally_give_12001_samples():
@@ -141,7 +145,9 @@ def test_local_control_one_control_point_moves_p_plus_1_spans(rng, p):
     moved = ctrl.copy()
     moved[j] += [1.0, -2.0, 0.5]
     t = np.linspace(0.0, 10.0, 4001)
-    diff = np.abs(bs.evaluate(knots, moved, p, t) - bs.evaluate(knots, ctrl, p, t)).max(axis=1)
+    pp_moved = bs.PiecewisePolynomial.from_bspline(knots, moved, p)
+    pp = bs.PiecewisePolynomial.from_bspline(knots, ctrl, p)
+    diff = np.abs(pp_moved.evaluate(t, 0)[0] - pp.evaluate(t, 0)[0]).max(axis=1)
     support = (t >= knots[j]) & (t <= knots[j + p + 1])
     assert diff[~support].max() == 0.0
     assert diff[support].max() > 0.1
@@ -160,7 +166,7 @@ def test_cumulative_basis_is_the_tail_sum_of_the_basis(rng):
     knots = _random_clamped_knots(rng, 10, p)
     cum, first = bs.cumulative_basis_polynomial(knots, p)
     t = rng.uniform(0.0, 10.0, 200)
-    B = bs.basis_functions(knots, p, t)
+    B = _basis(knots, p, t)
     tail = np.cumsum(B[:, ::-1], axis=1)[:, ::-1]
     s = cum.span_index(t)
     want = tail[np.arange(t.size)[:, None], first[s][:, None] + 1 + np.arange(p)]
@@ -181,7 +187,7 @@ def test_interpolation_passes_through_at_rest_and_well_conditioned(rng, p):
         np.testing.assert_allclose(ends[nu], 0.0, atol=1e-8)
     uniform = np.linspace(0.0, 20.0, 200)
     kn = bs.interpolation_knots(uniform, p, r)
-    A = bs.collocation_matrix(kn, p, uniform[1:-1])[:, r + 1 : 200 + r - 1]
+    A = BSpline.design_matrix(uniform[1:-1], kn, p).toarray()[:, r + 1 : 200 + r - 1]
     assert np.linalg.cond(A) < COND_MAX
 
 
@@ -209,11 +215,13 @@ def test_validation_errors():
     with pytest.raises(InputError, match="degree must be an integer"):
         bs.uniform_basis_matrix(4.0)
     with pytest.raises(InputError, match="non-decreasing"):
-        bs.basis_functions(np.array([0, 0, 0, 2, 1, 3, 3, 3.0]), 2, [0.5])
-    with pytest.raises(InputError, match=r"domain \[0, 3\]"):
-        bs.basis_functions(bs.clamped_knots([1.0, 2.0], 2, 0.0, 3.0), 2, [3.5])
-    with pytest.raises(InputError, match="ctrl must have 5 rows"):
-        bs.de_boor(bs.clamped_knots([1.0, 2.0], 2, 0.0, 3.0), np.zeros((4, 2)), 2, [1.0])
+        bs.PiecewisePolynomial.from_bspline(
+            np.array([0, 0, 0, 2, 1, 3, 3, 3.0]), np.zeros((5, 1)), 2
+        )
+    with pytest.raises(InputError, match=r"ctrl must have shape \(5, N\)"):
+        bs.PiecewisePolynomial.from_bspline(
+            bs.clamped_knots([1.0, 2.0], 2, 0.0, 3.0), np.zeros((4, 2)), 2
+        )
     with pytest.raises(InputError, match="strictly increasing"):
         bs.interpolate_rest_to_rest([0.0, 1.0, 1.0], np.zeros((3, 1)), 4, 3)
     with pytest.raises(InputError, match="use degree 2 to 7"):

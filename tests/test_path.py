@@ -5,11 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.interpolate import BSpline
 
 import longarm
 from longarm import BSplinePath, InputError, Waypoint, WaypointError, paper_waypoints
-from longarm.path import bspline as bs
 from longarm.geometry import rotations as rot
+from longarm.path import bspline as bs
 
 #: Positions, quaternions computed two ways (rounding only).
 ROUND_TOL = 1e-12
@@ -108,7 +109,7 @@ def test_paper_example_12001_samples_from_p1_to_p3_at_rest():
 
 
 @pytest.mark.parametrize("orientation", MODES)
-def test_paper_example_is_the_matrix_form_and_cox_de_boor(orientation):
+def test_paper_example_is_the_matrix_form_and_scipys_bspline(orientation):
     path = BSplinePath(paper_waypoints(), orientation=orientation)
     s = path.sample()
     literal = bs.matrix_form_curve(path.control_points, 4, 2400)  # Eqs. 9-13 as printed (corrected)
@@ -117,9 +118,9 @@ def test_paper_example_is_the_matrix_form_and_cox_de_boor(orientation):
     np.testing.assert_allclose(knots, (np.arange(14) - 4) * 2.4, atol=ROUND_TOL)
     t = np.linspace(0.0, 12.0, 997)
     at = path.at(t)
+    spl = BSpline(knots, path.control_points, 4)
     for nu, field in enumerate(("position", "velocity", "acceleration", "jerk")):
-        cdb = bs.evaluate(knots, path.control_points, 4, t, nu)
-        np.testing.assert_allclose(getattr(at, field), cdb, atol=ROUND_TOL, err_msg=field)
+        np.testing.assert_allclose(getattr(at, field), spl(t, nu), atol=ROUND_TOL, err_msg=field)
 
 
 def test_paper_orientation_is_eq14_with_the_axis_renormalised():
@@ -397,7 +398,7 @@ def test_sample_and_at_shapes():
 
 
 def test_axis_shrinking_to_zero_is_reported(monkeypatch):
-    monkeypatch.setattr(longarm.path.tool_path, "AXIS_NORM_MIN", 2.0)  # every axis is "too short"
+    monkeypatch.setattr(longarm.path.orientation, "AXIS_NORM_MIN", 2.0)  # every axis is "too short"
     with pytest.raises(WaypointError, match="orientation='so3'"):
         BSplinePath(paper_waypoints())
 

@@ -8,7 +8,14 @@ import numpy as np
 import pytest
 
 import longarm
-from longarm import WaypointError, WaypointsFile, load_waypoints, paper_waypoints, save_waypoints
+from longarm import (
+    BSplinePath,
+    WaypointError,
+    WaypointsFile,
+    load_waypoints,
+    paper_waypoints,
+    save_waypoints,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "robots" / "long_arm" / "paper_waypoints.yaml"
@@ -59,7 +66,7 @@ def test_example_file_is_the_papers_targets():
         "axis-angle",
         4,
     )
-    s = wf.to_path().sample(wf.dt)
+    s = BSplinePath.from_waypoints_file(wf).sample(wf.dt)
     assert len(s) == 12001
     np.testing.assert_allclose(s.position, longarm.BSplinePath(paper_waypoints()).sample().position)
 
@@ -76,7 +83,7 @@ def test_a_full_file_loads_and_builds_its_path(tmp_path):
         5,
     )
     assert [w.time for w in wf.waypoints] == [0.0, None, 8.0]
-    path = wf.to_path()
+    path = BSplinePath.from_waypoints_file(wf)
     assert (path.duration, path.degree, path.orientation, path.through) == (8.0, 5, "so3", True)
     np.testing.assert_allclose(
         path.at(path.waypoint_times).position, [w.position for w in wf.waypoints], atol=1e-9

@@ -22,7 +22,8 @@ from collections.abc import Callable
 import numpy as np
 
 from longarm.path import bspline
-from longarm.path.tool_path import BSplinePath, _axis_angle_targets
+from longarm.path.orientation import axis_angle_targets as _axis_angle_targets
+from longarm.path.tool_path import BSplinePath
 from longarm.path.waypoints import paper_waypoints
 
 __all__ = ["main", "run"]

@@ -28,7 +28,9 @@ from longarm.errors import InputError
 __all__ = [
     "UNIT_QUAT_TOL",
     "axis_angle_to_quat_wxyz",
+    "canonical_axis_sign",
     "check_unit_quat_wxyz",
+    "cross_rows",
     "exp_so3",
     "left_jacobian_so3",
     "left_jacobian_so3_inv",
@@ -465,3 +467,20 @@ def left_jacobian_so3_inv(phi: Any) -> np.ndarray:
     """``J_l(phi)^-1 = J_r(-phi)^-1`` in closed form."""
     p, single = as_batch(phi, "phi", (3,))
     return _out(_right_jacobian_inv(p, -1.0), single)
+
+
+# ---------------------------------------------------------------------------------------------
+# Kernels for inner loops (no validation: the caller guarantees shapes and finiteness)
+# ---------------------------------------------------------------------------------------------
+
+
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` for vectors stored one component per row, (3, N) each (broadcastable), which
+    is faster than ``np.cross`` on (N, 3). No checks: for inner loops."""
+    return _cross_rows(a, b)
+
+
+def canonical_axis_sign(v: np.ndarray) -> np.ndarray:
+    """(K, 3) axes with the sign that makes the largest-magnitude component positive: the axis
+    of a half turn, where ``v`` and ``-v`` give the same rotation. No checks."""
+    return _canonical_sign(np.asarray(v, dtype=np.float64).reshape(-1, 3))

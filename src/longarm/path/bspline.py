@@ -1,19 +1,22 @@
-"""B-spline machinery: the paper's basis-matrix form and the general (Cox-de Boor) form.
+"""B-spline machinery: the paper's basis-matrix form, and the general form through scipy.
 
-Two independent ways to evaluate the same curves, cross-checked in the tests:
+Two independent ways to build the same curves, cross-checked in the tests:
 
-* **Matrix form** (paper Eqs. 5-13, uniform knots). :func:`uniform_basis_matrix` is the
-  ``(p+1, p+1)`` matrix ``M`` whose rows are the uniform basis functions ``b_0 .. b_p`` and whose
-  columns are the powers ``u^p, ..., u, 1`` (Eq. 6 for ``p = 4``, read as in READING.md §2). The
-  coefficients of segment ``i`` are ``G_i = [P_i, ..., P_{i+p}] @ M`` (Eq. 10 as corrected: the
-  printed ``M^T`` is wrong) and the segment is ``G_i @ [u^p, ..., 1]^T`` (Eqs. 12-13).
-* **General form** (Eqs. 1-3): any degree and any knot vector, by the Cox-de Boor recursion
-  (:func:`basis_functions`, with derivatives) and by de Boor's algorithm (:func:`de_boor`).
+* **Matrix form** (paper Eqs. 5-13, uniform knots): longarm's reproduction of the paper.
+  :func:`uniform_basis_matrix` is the ``(p+1, p+1)`` matrix ``M`` whose rows are the uniform
+  basis functions ``b_0 .. b_p`` and whose columns are the powers ``u^p, ..., u, 1`` (Eq. 6 for
+  ``p = 4``, read as in READING.md §2). The coefficients of segment ``i`` are
+  ``G_i = [P_i, ..., P_{i+p}] @ M`` (Eq. 10 as corrected: the printed ``M^T`` is wrong) and the
+  segment is ``G_i @ [u^p, ..., 1]^T`` (Eqs. 12-13).
+* **General form** (Eqs. 1-3, any degree and knot vector): ``scipy.interpolate.BSpline``
+  (de Boor's algorithm, with derivatives for the power form) and ``make_interp_spline`` for
+  interpolation. longarm adds only the knot placement (:func:`interpolation_knots`).
 
 Both are turned into a :class:`PiecewisePolynomial` (per-span power-basis coefficients) for fast
-sampling: every field at 12,001 samples costs one small matrix product per span.
+sampling: every field at 12,001 samples costs one small matrix product per span (faster than
+evaluating ``scipy.interpolate.BSpline`` and its derivatives: ``longarm bench path``).
 
-:func:`interpolate_rest_to_rest` solves for the control points of a clamped spline that passes
+:func:`interpolate_rest_to_rest` gives the control points of a clamped spline that passes
 through given values at given sites and starts and ends at rest. READING.md §7: for an even
 degree the knots sit half way between the sites, so every site is collocated at a span midpoint,
 never at a knot (that system is badly conditioned and rings); for an odd degree at the sites.
@@ -26,6 +29,7 @@ from fractions import Fraction
 from math import factorial
 
 import numpy as np
+from scipy.interpolate import BSpline, make_interp_spline
 
 from longarm._util.checks import as_finite_array
 from longarm.errors import InputError
@@ -33,12 +37,8 @@ from longarm.errors import InputError
 __all__ = [
     "PAPER_BASIS_MATRIX",
     "PiecewisePolynomial",
-    "basis_functions",
     "clamped_knots",
-    "collocation_matrix",
     "cumulative_basis_polynomial",
-    "de_boor",
-    "evaluate",
     "interpolate_rest_to_rest",
     "interpolation_knots",
     "matrix_form_curve",
@@ -186,7 +186,7 @@ def matrix_form_curve(ctrl: np.ndarray, degree: int, samples_per_segment: int) -
 
 
 # ---------------------------------------------------------------------------------------------
-# General form: knot vectors, Cox-de Boor, de Boor
+# General form: knot vectors (evaluation by scipy.interpolate.BSpline, de Boor's algorithm)
 # ---------------------------------------------------------------------------------------------
 
 
@@ -213,80 +213,11 @@ def _check_knots(knots: np.ndarray, degree: int) -> tuple[np.ndarray, int]:
     return U, p
 
 
-def _safe_div(num: np.ndarray, den: np.ndarray) -> np.ndarray:
-    """num / den with 0/0 (and x/0) taken as 0, the convention of Eq. 3 for repeated knots."""
-    out = np.zeros(np.broadcast(num, den).shape)
-    np.divide(num, den, out=out, where=den != 0)
-    return out
-
-
-def basis_functions(knots: np.ndarray, degree: int, t: np.ndarray, nu: int = 0) -> np.ndarray:
-    """All basis functions ``N_{i,p}`` (or their ``nu``-th derivatives) at ``t``, shape (N, n).
-
-    The Cox-de Boor recursion, Eqs. 2-3, vectorised over ``t`` and over ``i``, with 0/0 = 0 for
-    repeated knots; ``n = len(knots) - p - 1``. Degree 0 uses half-open spans ``[t_i, t_{i+1})``
-    (Eq. 2's closed interval would count a knot twice), except that the domain's right end belongs
-    to the last non-empty span. Derivatives use ``N'_{i,k} = k N_{i,k-1}/(t_{i+k} - t_i) -
-    k N_{i+1,k-1}/(t_{i+k+1} - t_{i+1})`` for the top ``nu`` levels.
-    """
-    U, p = _check_knots(knots, degree)
-    x = as_finite_array(t, "t").ravel()
+def _spans(U: np.ndarray, p: int) -> np.ndarray:
+    """Indices ``i`` (p <= i < n) of the non-empty knot intervals ``[U[i], U[i+1])``."""
     n = U.size - p - 1
-    lo, hi = U[p], U[n]
-    if np.any(x < lo) or np.any(x > hi):
-        raise InputError(f"t must lie in the spline's domain [{lo:g}, {hi:g}]", value=t, field="t")
-    xc = x[:, None]
-    B = ((U[:-1] <= xc) & (xc < U[1:])).astype(np.float64)
-    last = int(np.flatnonzero(U[:n] < U[1 : n + 1])[-1])
-    B[x == hi, :] = 0.0
-    B[x == hi, last] = 1.0
-    if nu > p:
-        return np.zeros((x.size, n))
-    for k in range(1, p + 1):
-        i = np.arange(U.size - 1 - k)
-        d1 = U[i + k] - U[i]
-        d2 = U[i + k + 1] - U[i + 1]
-        if k <= p - nu:
-            B = _safe_div(xc - U[i], d1) * B[:, :-1] + _safe_div(U[i + k + 1] - xc, d2) * B[:, 1:]
-        else:
-            B = k * (_safe_div(B[:, :-1], d1) - _safe_div(B[:, 1:], d2))
-    return B
-
-
-def collocation_matrix(knots: np.ndarray, degree: int, sites: np.ndarray) -> np.ndarray:
-    """``A[k, i] = N_{i,p}(sites[k])``, shape (K, n): values at the sites are ``A @ ctrl``."""
-    return basis_functions(knots, degree, sites)
-
-
-def evaluate(
-    knots: np.ndarray, ctrl: np.ndarray, degree: int, t: np.ndarray, nu: int = 0
-) -> np.ndarray:
-    """The curve (or its ``nu``-th derivative) at ``t`` by Cox-de Boor, shape (N, D)."""
-    P = as_finite_array(ctrl, "ctrl", shape=(None, None))
-    return basis_functions(knots, degree, t, nu) @ P
-
-
-def de_boor(knots: np.ndarray, ctrl: np.ndarray, degree: int, t: np.ndarray) -> np.ndarray:
-    """The curve at ``t`` by de Boor's algorithm (repeated convex combinations), shape (N, D)."""
-    U, p = _check_knots(knots, degree)
-    P = as_finite_array(ctrl, "ctrl", shape=(None, None))
-    x = as_finite_array(t, "t").ravel()
-    n = U.size - p - 1
-    if P.shape[0] != n:
-        raise InputError(
-            f"ctrl must have {n} rows for {U.size} knots of degree {p}, got {P.shape[0]}",
-            value=ctrl,
-            field="ctrl",
-        )
-    k = np.clip(np.searchsorted(U, x, side="right") - 1, p, n - 1)
-    d = P[k[:, None] + np.arange(-p, 1)[None, :]].copy()  # (N, p+1, D)
-    for r in range(1, p + 1):
-        for j in range(p, r - 1, -1):
-            i = k + j - p
-            den = U[i + p - r + 1] - U[i]
-            alpha = _safe_div(x - U[i], den)[:, None]
-            d[:, j] = (1.0 - alpha) * d[:, j - 1] + alpha * d[:, j]
-    return d[:, p]
+    i = np.arange(p, n)
+    return i[U[i + 1] > U[i]]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -330,17 +261,15 @@ class PiecewisePolynomial:
 
     @classmethod
     def from_bspline(cls, knots: np.ndarray, ctrl: np.ndarray, degree: int) -> PiecewisePolynomial:
-        """Taylor coefficients of every non-empty span, from Cox-de Boor derivatives."""
+        """The power form of every non-empty span of a B-spline: the Taylor coefficients at the
+        span's left end, from ``scipy.interpolate.BSpline`` and its derivatives."""
         U, p = _check_knots(knots, degree)
-        P = as_finite_array(ctrl, "ctrl", shape=(None, None))
-        left = U[p : U.size - p - 1]
-        keep = np.diff(U[p : U.size - p]) > 0
-        t0 = left[keep]
-        coeffs = np.stack(
-            [basis_functions(U, p, t0, nu=e) @ P / factorial(e) for e in range(p + 1)], axis=1
-        )
-        breaks = np.append(t0, U[U.size - p - 1])
-        return cls(breaks, coeffs)
+        P = as_finite_array(ctrl, "ctrl", shape=(U.size - p - 1, None))
+        spl = BSpline(U, P, p, extrapolate=False)
+        keep = _spans(U, p)
+        t0 = U[keep]
+        coeffs = np.stack([spl(t0, nu=e) / factorial(e) for e in range(p + 1)], axis=1)
+        return cls(np.append(t0, U[keep[-1] + 1]), coeffs)
 
     def derivative_stack(self, max_deriv: int) -> np.ndarray:
         """Coefficients of derivatives 0..max_deriv side by side: (S, p+1, (max_deriv+1)*D)."""
@@ -358,6 +287,12 @@ class PiecewisePolynomial:
         return np.clip(
             np.searchsorted(self.breaks, t, side="right") - 1, 0, self.coeffs.shape[0] - 1
         )
+
+    def span_bounds(self, t_sorted: np.ndarray) -> np.ndarray:
+        """(S+1,) indices into sorted times: span ``s`` holds ``t_sorted[b[s]:b[s+1]]`` (a time
+        on a break belongs to the later span, the right end to the last)."""
+        inner = np.searchsorted(t_sorted, self.breaks[1:-1], side="left")
+        return np.concatenate([[0], inner, [t_sorted.size]])
 
     def evaluate_rows(
         self, t: np.ndarray, max_deriv: int = 0, stack: np.ndarray | None = None
@@ -383,7 +318,7 @@ class PiecewisePolynomial:
         if x.size > 1 and np.any(x[1:] < x[:-1]):
             order = np.argsort(x, kind="stable")
             x = x[order]
-        bounds = np.concatenate([[0], np.searchsorted(x, self.breaks[1:-1], side="left"), [x.size]])
+        bounds = self.span_bounds(x)
         out = np.empty((stack.shape[2], x.size))
         for s in range(S):
             a, b = bounds[s], bounds[s + 1]
@@ -417,22 +352,17 @@ def cumulative_basis_polynomial(
     Returns a :class:`PiecewisePolynomial` with ``D = p`` channels — on the span whose active
     basis functions are ``N_{i-p} .. N_i``, channel ``l`` is ``~B_{i-p+1+l}`` (``~B_{i-p} = 1``) —
     and the index ``i - p`` of the first active control point of each span, (S,) int. Used by the
-    cumulative (Lie-group) spline on SO(3).
+    cumulative (Lie-group) spline on SO(3). ``~B_j`` is the B-spline whose control points are 1
+    from ``j`` on and 0 before, converted by :meth:`PiecewisePolynomial.from_bspline`.
     """
     U, p = _check_knots(knots, degree)
     n = U.size - p - 1
-    left = U[p:n]
-    keep = np.diff(U[p : n + 1]) > 0
-    first = np.arange(n - p)[keep]
-    t0 = left[keep]
-    coeffs = []
-    for e in range(p + 1):
-        B = basis_functions(U, p, t0, nu=e)  # (S, n)
-        active = B[np.arange(first.size)[:, None], first[:, None] + np.arange(p + 1)]
-        cum = np.cumsum(active[:, ::-1], axis=1)[:, ::-1]  # ~B_{i-p} .. ~B_i
-        coeffs.append(cum[:, 1:] / factorial(e))
-    breaks = np.append(t0, U[n])
-    return PiecewisePolynomial(breaks, np.stack(coeffs, axis=1)), first
+    tails = np.tril(np.ones((n, n)))  # column j: control points 0 .. 0, 1 .. 1 (from row j)
+    full = PiecewisePolynomial.from_bspline(U, tails, p)
+    first = _spans(U, p) - p
+    cols = first[:, None] + 1 + np.arange(p)  # (S, p): ~B_{i-p+1} .. ~B_i
+    coeffs = np.take_along_axis(full.coeffs, cols[:, None, :], axis=2)
+    return PiecewisePolynomial(full.breaks, np.ascontiguousarray(coeffs)), first
 
 
 # ---------------------------------------------------------------------------------------------
@@ -477,10 +407,10 @@ def interpolate_rest_to_rest(
 ) -> tuple[np.ndarray, np.ndarray]:
     """A clamped spline through ``values`` (M, D) at ``sites`` (M,), at rest at both ends.
 
-    The end derivatives of orders 1..``rest_order`` are zero (the first and last
-    ``rest_order + 1`` control points equal the end values); the ``M - 2`` interior control
-    points are solved from collocation at the interior sites, with the knots of
-    :func:`interpolation_knots`. Returns ``(knots, ctrl)``, ``ctrl`` of shape
+    The end derivatives of orders 1..``rest_order`` are zero (so the first and last
+    ``rest_order + 1`` control points equal the end values); the knots are those of
+    :func:`interpolation_knots` and the banded collocation system is solved by
+    ``scipy.interpolate.make_interp_spline``. Returns ``(knots, ctrl)``, ``ctrl`` of shape
     ``(M + 2 rest_order, D)``.
     """
     p = _check_degree(degree)
@@ -498,13 +428,6 @@ def interpolate_rest_to_rest(
             "sites must be at least two strictly increasing times", value=sites, field="sites"
         )
     knots = interpolation_knots(tau, p, r)
-    n = tau.size + 2 * r
-    ctrl = np.empty((n, Y.shape[1]))
-    ctrl[: r + 1] = Y[0]
-    ctrl[n - r - 1 :] = Y[-1]
-    if tau.size > 2:
-        A = collocation_matrix(knots, p, tau[1:-1])
-        inner = slice(r + 1, n - r - 1)
-        rhs = Y[1:-1] - A[:, : r + 1] @ ctrl[: r + 1] - A[:, n - r - 1 :] @ ctrl[n - r - 1 :]
-        ctrl[inner] = np.linalg.solve(A[:, inner], rhs)
-    return knots, ctrl
+    rest = [(j, np.zeros(Y.shape[1])) for j in range(1, r + 1)] or None
+    spl = make_interp_spline(tau, Y, k=p, t=knots, bc_type=(rest, rest))
+    return knots, np.asarray(spl.c)

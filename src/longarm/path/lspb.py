@@ -26,11 +26,11 @@ centripetal rule), and ``T - blend/2``, so the motion fills ``[0, T]``.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from longarm.errors import InputError
-from longarm.path.tool_path import BSplinePath, PathSamples, Waypoint
 from longarm.geometry.rotations import (
     exp_so3,
     matrix_to_quat_wxyz,
@@ -39,6 +39,9 @@ from longarm.geometry.rotations import (
     quat_wxyz_to_matrix,
     quat_wxyz_to_rotvec,
 )
+from longarm.path.samples import PathSamples, check_path_times, sample_times
+from longarm.path.tool_path import BSplinePath
+from longarm.path.waypoints import Waypoint
 
 __all__ = ["DEFAULT_BLEND_FRACTION", "LSPBPath"]
 
@@ -51,8 +54,11 @@ DEFAULT_BLEND_FRACTION = 1.0 / 6.0
 class LSPBPath:
     """Straight segments through the waypoints with parabolic blends (C1), at rest at both ends.
 
+    Implements :class:`longarm.path.ToolPath` (:meth:`at`, :meth:`sample`, ``duration``,
+    ``path_interval``), with the same semantics as :class:`~longarm.path.BSplinePath`.
+
     Args:
-        waypoints: at least two :class:`~longarm.path.tool_path.Waypoint` (positions [m], orientations).
+        waypoints: at least two :class:`~longarm.path.Waypoint` (positions [m], orientations).
         duration: T [s].
         blend: blend time [s] (default ``DEFAULT_BLEND_FRACTION * duration``); every segment
             must last at least one blend between its via times.
@@ -112,6 +118,11 @@ class LSPBPath:
         return self._duration
 
     @property
+    def path_interval(self) -> tuple[float, float]:
+        """``(0.0, duration)`` [s]: the times :meth:`at` accepts."""
+        return (0.0, self._duration)
+
+    @property
     def blend(self) -> float:
         """Blend time [s]."""
         return self._blend
@@ -153,32 +164,13 @@ class LSPBPath:
         return s, (ramp(hi) - ramp(lo)) / tb, (slope(hi) - slope(lo)) / tb
 
     def sample(self, dt: float = 1e-3) -> PathSamples:
-        """The path every ``dt`` [s] from 0 to the duration, both ends included."""
-        if (
-            isinstance(dt, bool)
-            or not isinstance(dt, int | float | np.number)
-            or not np.isfinite(dt)
-            or dt <= 0
-        ):
-            raise InputError(
-                f"dt must be a finite number > 0 [s], got {dt!r}", value=dt, field="dt"
-            )
-        n = int(np.floor(self._duration / dt + 1e-9))
-        t = np.arange(n + 1) * float(dt)
-        if self._duration - t[-1] > 1e-9 * self._duration:
-            t = np.append(t, self._duration)
-        t[-1] = min(t[-1], self._duration)
-        return self.at(t)
+        """The path every ``dt`` [s] from 0 to the duration, both ends included (the last step
+        shorter when ``dt`` does not divide the duration)."""
+        return self.at(sample_times(self._duration, dt))
 
-    def at(self, times: np.ndarray) -> PathSamples:
-        """The path at ``times`` (N,) [s] in [0, duration]."""
-        t = np.asarray(times, dtype=float).reshape(-1)
-        if not np.all(np.isfinite(t)) or t.min() < 0 or t.max() > self._duration * (1 + 1e-12):
-            raise InputError(
-                f"times must be finite and lie in [0, {self._duration:g}] s",
-                value=times,
-                field="times",
-            )
+    def at(self, times: Any) -> PathSamples:
+        """The path at ``times`` [s] (scalar or (N,), any order, within [0, duration])."""
+        t = check_path_times(times, self._duration)
         s, ds, dds = self._progress(t)
         delta = np.diff(self._pos, axis=0)  # (M-1, 3)
         position = self._pos[0] + s.T @ delta

@@ -24,26 +24,28 @@ import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import yaml
 
 from longarm.errors import InputError, WaypointError
-from longarm.geometry.rotations import _qconj, _qmul
-
-if TYPE_CHECKING:
-    from longarm.path.tool_path import BSplinePath
+from longarm.geometry.rotations import rotation_angle_between
 
 __all__ = [
     "DEFAULT_DT",
     "DEFAULT_DURATION",
+    "MAX_PATH_DEGREE",
+    "MIN_PATH_DEGREE",
     "ORIENTATION_MODES",
     "WAYPOINT_QUAT_TOL",
     "Waypoint",
     "WaypointsFile",
+    "check_duration",
+    "check_waypoint_times",
     "load_waypoints",
     "paper_waypoints",
+    "resolve_waypoint_times",
     "save_waypoints",
 ]
 
@@ -168,8 +170,7 @@ def paper_waypoints() -> list[Waypoint]:
 
 def _rotation_angles(quats: np.ndarray) -> np.ndarray:
     """Angle [rad] between consecutive unit quaternions (M, 4) -> (M-1,)."""
-    rel = _qmul(_qconj(quats[:-1]), quats[1:])
-    return 2.0 * np.arctan2(np.linalg.norm(rel[:, 1:], axis=1), np.abs(rel[:, 0]))
+    return np.asarray(rotation_angle_between(quats[:-1], quats[1:])).reshape(-1)
 
 
 def _spread_weights(pos: np.ndarray, quats: np.ndarray) -> np.ndarray:
@@ -185,7 +186,7 @@ def _spread_weights(pos: np.ndarray, quats: np.ndarray) -> np.ndarray:
     return np.maximum(w, 0.1 * w.mean())
 
 
-def _resolve_times(
+def resolve_waypoint_times(
     wps: Sequence[Waypoint], duration: float, pos: np.ndarray, quats: np.ndarray
 ) -> np.ndarray:
     """Times (M,) [s] from 0 to ``duration``: the given ones, the others spread between them."""
@@ -202,7 +203,7 @@ def _resolve_times(
     return out
 
 
-def _check_duration(duration: Any) -> float | None:
+def check_duration(duration: Any) -> float | None:
     """``duration`` [s] checked finite and > 0 (``None`` passes: the default applies)."""
     if duration is not None and (
         isinstance(duration, bool)
@@ -218,7 +219,7 @@ def _check_duration(duration: Any) -> float | None:
     return None if duration is None else float(duration)
 
 
-def _check_times(
+def check_waypoint_times(
     wps: Sequence[Waypoint], duration: float | None, through: bool, path: Path | str | None = None
 ) -> float:
     """The path duration [s] (``duration`` already checked > 0 or None); checks the waypoint
@@ -269,7 +270,8 @@ class WaypointsFile:
         duration: T_end [s], or ``None`` (12 s, or the last waypoint's time).
         dt: sampling step [s].
         q2: the redundant joint 2's fixed angle [rad], or ``None``.
-        through, orientation, degree: the :class:`longarm.BSplinePath` options.
+        through, orientation, degree: the :class:`longarm.BSplinePath` options
+            (``BSplinePath.from_waypoints_file`` builds that path).
         normalise: whether non-unit quaternions were accepted and normalised.
         source: the file read, or ``None``.
     """
@@ -283,18 +285,6 @@ class WaypointsFile:
     degree: int = 4
     normalise: bool = False
     source: Path | None = None
-
-    def to_path(self) -> BSplinePath:
-        """The :class:`longarm.BSplinePath` these settings describe."""
-        from longarm.path.tool_path import BSplinePath
-
-        return BSplinePath(
-            self.waypoints,
-            duration=self.duration,
-            through=self.through,
-            orientation=self.orientation,
-            degree=self.degree,
-        )
 
     def to_yaml(self) -> str:
         """The file's text (floats written exactly, so loading it gives the same values)."""
@@ -435,7 +425,7 @@ def load_waypoints(path: str | Path) -> WaypointsFile:
     through = _choice(doc, "through", False, (False, True), src)
     orientation = _choice(doc, "orientation", "axis-angle", ORIENTATION_MODES, src)
     degree = _choice(doc, "degree", 4, range(MIN_PATH_DEGREE, MAX_PATH_DEGREE + 1), src)
-    _check_times(wps, duration, through, src)
+    check_waypoint_times(wps, duration, through, src)
     return WaypointsFile(
         waypoints=tuple(wps),
         duration=duration,
