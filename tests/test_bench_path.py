@@ -1,4 +1,6 @@
-"""``longarm bench path`` runs and reports a ratio (a smoke test: no timing is asserted)."""
+"""``longarm bench path``: the peers do the same work as longarm (their outputs agree with
+longarm's to their stated accuracy), every row is timed alike, and the table prints the ratios
+(no timing is asserted)."""
 
 from __future__ import annotations
 
@@ -6,33 +8,58 @@ import re
 
 import pytest
 
-#: scipy's B-spline on the same knots and control points gives longarm's positions [m].
-SAME_SPLINE_TOL = 1e-12
+from longarm.bench import path as bench
+
+#: A coarse step keeps the test quick; agreement does not depend on it.
+DT = 0.01
+FIELDS = (
+    "position",
+    "velocity",
+    "acceleration",
+    "jerk",
+    "quat_wxyz",
+    "angular_velocity",
+    "angular_acceleration",
+)
 
 
-def test_bench_path_runs_and_prints_a_ratio(capsys):
-    pytest.importorskip("scipy")
-    from longarm.bench import path as bench
+def test_same_job_peer_gives_longarms_every_field():
+    agree = bench.agreement(DT)
+    assert set(agree["same"]) == set(FIELDS)
+    for field in FIELDS:  # positions, quaternions and rates
+        assert agree["same"][field] < bench.AGREEMENT, field
+    for field in ("position", "velocity", "acceleration"):
+        assert agree["spline"][field] < bench.AGREEMENT, field
 
-    assert bench.main(["--repeats", "1"]) == 0
-    out = capsys.readouterr().out
-    assert "12,001 samples" in out
-    assert re.search(r"ratio scipy / longarm: \d+(\.\d+)?x", out)
+
+def test_rotation_spline_peer_agrees_where_it_should():
+    rs = bench.agreement(DT)["rotspline"]
+    for field in ("position", "velocity", "acceleration", "jerk"):  # the same position spline
+        assert rs[field] < bench.AGREEMENT, field
+    assert rs["quat_wxyz_ends"] < bench.AGREEMENT  # both start and end at the targets
+    assert rs["max_angle_from_longarm_rad"] > 0.1  # ... and are different curves in between
+    assert rs["angular_speed_at_0"] > 0.1  # RotationSpline does not start at rest
 
 
-def test_bench_path_run_compares_the_same_spline():
-    pytest.importorskip("scipy")
-    from longarm.bench.path import run
-
-    r = run(repeats=1, dt=0.01, orientation="so3")
+def test_every_row_gets_the_same_warmup_and_repeats():
+    r = bench.run(repeats=2, dt=DT, warmup=1)
     assert r["samples"] == 1201
-    assert r["ratio"] > 0 and r["longarm_s"] > 0 and r["scipy_s"] > 0
-    assert r["position_mismatch_m"] < SAME_SPLINE_TOL
+    assert [len(row.times) for row in r["rows"]] == [2] * 5
+    assert all(ratio > 0 for ratio in r["ratios"].values())
+    assert "os.sched_setaffinity" in r["threads"] or "not available" in r["threads"]
+
+
+def test_bench_path_prints_every_row_and_ratio(capsys):
+    assert bench.main(["--repeats", "1", "--warmup", "0"]) == 0
+    out = capsys.readouterr().out
+    assert "12,001 samples" in out and "one thread:" in out
+    assert "RotationSpline" in out and "lower bound" in out
+    assert re.search(r"ratio scipy / longarm: \d+(\.\d+)?x", out)
+    assert re.search(r"RotationSpline job / longarm so3: \d+\.\d+x", out)
+    assert "agreement with longarm" in out
 
 
 def test_bench_path_rejects_bad_options(capsys):
-    from longarm.bench import path as bench
-
     with pytest.raises(SystemExit):
         bench.main(["--repeats", "0"])
     assert "--repeats must be >= 1" in capsys.readouterr().err

@@ -50,6 +50,9 @@ __all__ = [
 MIN_DEGREE = 1
 MAX_DEGREE = 9
 
+#: Times evaluated at once by :meth:`PiecewisePolynomial.evaluate_stack` (per span).
+EVAL_BLOCK = 2048
+
 #: Where the extra end knot of :func:`interpolation_knots` sits in the first (last) interval.
 END_KNOT_FRACTION = 0.25
 
@@ -309,33 +312,39 @@ class PiecewisePolynomial:
         D = self.coeffs.shape[2]
         return self.evaluate_stack(t, W).reshape(max_deriv + 1, D, -1)
 
-    def evaluate_stack(self, t: np.ndarray, stack: np.ndarray) -> np.ndarray:
+    def evaluate_stack(
+        self, t: np.ndarray, stack: np.ndarray, out: np.ndarray | None = None
+    ) -> np.ndarray:
         """``stack`` (S, p+1, C) — any per-span power-basis columns, e.g. chosen columns of
-        :meth:`derivative_stack` — evaluated at ``t`` (N,): shape (C, N), rows contiguous."""
+        :meth:`derivative_stack` — evaluated at ``t`` (N,): shape (C, N), rows contiguous.
+
+        ``out`` (C, N), optional, receives the result (any row stride). Sorted ``t`` are
+        evaluated span by span in blocks of at most :data:`EVAL_BLOCK` times (the temporaries
+        stay small, so that the allocator reuses them); unsorted ``t`` are sorted first.
+        """
         S, k1 = stack.shape[0], stack.shape[1]
         x = np.asarray(t, dtype=np.float64).reshape(-1)
         order = None
         if x.size > 1 and np.any(x[1:] < x[:-1]):
             order = np.argsort(x, kind="stable")
             x = x[order]
+        res = np.empty((stack.shape[2], x.size)) if out is None or order is not None else out
         bounds = self.span_bounds(x)
-        out = np.empty((stack.shape[2], x.size))
         for s in range(S):
-            a, b = bounds[s], bounds[s + 1]
-            if a == b:
-                continue
-            X = np.empty((k1, b - a))
-            X[0] = 1.0
-            if k1 > 1:
-                np.subtract(x[a:b], self.breaks[s], out=X[1])
-            for e in range(2, k1):
-                np.multiply(X[e - 1], X[1], out=X[e])
-            np.matmul(stack[s].T, X, out=out[:, a:b])
+            for a in range(int(bounds[s]), int(bounds[s + 1]), EVAL_BLOCK):
+                b = min(a + EVAL_BLOCK, int(bounds[s + 1]))
+                X = np.empty((k1, b - a))
+                X[0] = 1.0
+                if k1 > 1:
+                    np.subtract(x[a:b], self.breaks[s], out=X[1])
+                for e in range(2, k1):
+                    np.multiply(X[e - 1], X[1], out=X[e])
+                np.matmul(stack[s].T, X, out=res[:, a:b])
         if order is not None:
-            unsorted = np.empty_like(out)
-            unsorted[:, order] = out
-            out = unsorted
-        return out
+            unsorted = np.empty_like(res) if out is None else out
+            unsorted[:, order] = res
+            res = unsorted
+        return res
 
     def evaluate(
         self, t: np.ndarray, max_deriv: int = 0, stack: np.ndarray | None = None

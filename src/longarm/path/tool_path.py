@@ -60,8 +60,9 @@ __all__ = [
 EXCURSION_MAX = 1.0
 #: [m] floor of the box diagonal in that test (waypoints all at one position).
 EXCURSION_FLOOR = 1e-3
-#: Samples evaluated at a time (keeps the temporaries in cache).
-CHUNK = 4096
+#: Samples whose orientation is evaluated at a time: the temporaries (16 kB each) stay in cache
+#: and below the allocator's mmap threshold, so that they are reused without page faults.
+CHUNK = 2048
 #: Samples per span of the checks on the whole path (axis length, excursion).
 CHECK_SAMPLES_PER_SPAN = 65
 
@@ -162,11 +163,12 @@ class BSplinePath:
         if self._through:
             self._check_excursion(pos)
         stack = self._pp.derivative_stack(3)
-        # the columns sampling needs: position derivatives 0-3, then orientation channels 0-2
+        # the columns sampling needs: position derivatives 0-3, orientation channels 0-2
         D = chans.shape[1]
         cols = [k * D + d for k in range(4) for d in range(3)]
-        cols += [k * D + d for k in range(3) for d in range(3, D)]
-        self._sample_stack = np.ascontiguousarray(stack[:, :, cols])
+        self._pos_stack = np.ascontiguousarray(stack[:, :, cols])
+        cols = [k * D + d for k in range(3) for d in range(3, D)]
+        self._ori_stack = np.ascontiguousarray(stack[:, :, cols])
         if so3:
             if self._through:
                 om = so3_through(knots, p, rest, self._times, quats)
@@ -303,18 +305,17 @@ class BSplinePath:
         if t.size > 1 and np.any(t[1:] < t[:-1]):
             order = np.argsort(t, kind="stable")
         ts = t if order is None else t[order]
-        # rows: position, velocity, acceleration, jerk (4 x 3), quat_wxyz (4), omega, alpha (3 + 3),
-        # filled in chunks so that the temporaries stay small and in cache
+        # rows: position, velocity, acceleration, jerk (4 x 3), quat_wxyz (4), omega, alpha (3 + 3)
         out = np.empty((22, t.size))
+        self._pp.evaluate_stack(ts, self._pos_stack, out=out[:12])
         for a in range(0, t.size, CHUNK):
             tc = ts[a : a + CHUNK]
             b = a + tc.size
-            raw = self._pp.evaluate_stack(tc, self._sample_stack)
-            out[:12, a:b] = raw[:12]
             if self._so3 is not None:
                 q, w, al = self._so3.evaluate(tc)
             else:
-                q, w, al = axis_angle_eval(raw[12:16], raw[16:20], raw[20:24])
+                raw = self._pp.evaluate_stack(tc, self._ori_stack)
+                q, w, al = axis_angle_eval(raw[0:4], raw[4:8], raw[8:12])
                 q *= self._sign
             out[12:16, a:b] = q
             out[16:19, a:b] = w
