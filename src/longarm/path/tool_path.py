@@ -209,8 +209,8 @@ class BSplinePath:
             f"waypoints (at t = {t[k]:.4g} s; the waypoints span {scale:.3g} m): "
             f"waypoints[{j}].time = {times[j]:g} s and waypoints[{j + 1}].time = "
             f"{times[j + 1]:g} s are {gaps[j]:.3g} s apart, against up to {gaps.max():.3g} s "
-            "elsewhere. Space the times more evenly (or leave them out to have them spread), "
-            "use a lower degree, or use through=False",
+            "elsewhere, and the path must be at rest at both ends. Space the times more evenly (or "
+            "leave them out to have them spread), or use through=False",
             field=f"waypoints[{j + 1}].time",
             value=float(out[k]),
         )
