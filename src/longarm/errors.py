@@ -18,6 +18,7 @@ __all__ = [
     "JointLimitError",
     "LongArmError",
     "MeshcatServerError",
+    "OutputError",
     "PathContinuityError",
     "RobotDataError",
     "SingularityError",
@@ -112,3 +113,28 @@ class SingularityError(LongArmError, ValueError):
 
 class MeshcatServerError(LongArmError, RuntimeError):
     """The meshcat server could not be started, or stopped answering."""
+
+
+class OutputError(LongArmError, OSError):
+    """An output file or folder cannot be written: the place is not a folder, is on a special
+    file system, is not writable, or the disk is full.
+
+    Attributes:
+        path: the file or folder that could not be written (the user's path, not a temporary).
+        reason: why, in words (``"No space left on device"``).
+        errno: the operating system's error number, when there is one.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        path: Path | str,
+        reason: str,
+        errno: int | None = None,
+        field: str | None = None,
+    ) -> None:
+        super().__init__(message, value=str(path), field=field)
+        self.path = Path(path)
+        self.reason = reason
+        self.errno = errno

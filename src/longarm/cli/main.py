@@ -1,7 +1,12 @@
 """The ``longarm`` command: one thin function per subcommand over the public API.
 
-Errors that longarm raises on purpose (:class:`~longarm.errors.LongArmError`) are printed as one
-line, ``longarm: error: ...``, with exit status 2; no traceback.
+Errors that longarm raises on purpose (:class:`~longarm.errors.LongArmError`) and every
+``OSError`` (a file that cannot be written, ...) are printed as one line, ``longarm: error:
+...``, with exit status 2; no traceback. Where it can, a command checks its inputs and its
+output places before the work (``plan`` checks ``--out`` and ``--html`` before planning).
+
+A closed standard output (``longarm plan | head -1``) does not stop the work: what would have
+been printed is dropped, the files are still written, and the exit status is the command's own.
 """
 
 from __future__ import annotations
@@ -12,8 +17,12 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from longarm.errors import LongArmError
+from longarm.errors import InputError, LongArmError, OutputError
+
+if TYPE_CHECKING:
+    import numpy as np
 
 __all__ = ["main"]
 
@@ -88,6 +97,7 @@ def _cmd_ik(args: argparse.Namespace) -> int:
     from longarm.kinematics.model import LongArm
 
     arm = LongArm.load(args.robot)
+    q2 = _joint2_angle(arm, args.q2, "--q2")
     if args.q is not None:
         T = arm.fk(np.array(args.q, dtype=float))
         print("pose from FK of q = " + " ".join(f"{x:g}" for x in args.q))
@@ -95,9 +105,9 @@ def _cmd_ik(args: argparse.Namespace) -> int:
         from longarm.geometry.rotations import quat_wxyz_to_matrix
 
         T = np.eye(4)
-        T[:3, :3] = quat_wxyz_to_matrix(np.array(args.quat_wxyz, dtype=float))
+        T[:3, :3] = quat_wxyz_to_matrix(_user_quat(args.quat_wxyz, args.normalise))
         T[:3, 3] = args.xyz
-    result = arm.ik(T, args.q2, enforce_limits=args.limits)
+    result = arm.ik(T, q2, enforce_limits=args.limits)
     print(
         f"T_world_tool: p = {np.round(T[:3, 3], 6).tolist()} m, tool z = {np.round(T[:3, 2], 6).tolist()}"
     )
@@ -118,6 +128,52 @@ def _cmd_ik(args: argparse.Namespace) -> int:
     return 0
 
 
+def _user_quat(values: Sequence[float], normalise: bool) -> np.ndarray:
+    """``--quat-wxyz`` checked unit to the one input tolerance (QUAT_INPUT_TOL), normalised."""
+    import numpy as np
+
+    from longarm.geometry.rotations import QUAT_INPUT_TOL
+
+    q = np.array(values, dtype=float)
+    norm = float(np.linalg.norm(q))
+    shown = " ".join(f"{x:g}" for x in q)
+    if not np.all(np.isfinite(q)) or norm < 1e-12:
+        raise InputError(
+            f"--quat-wxyz {shown} is not a rotation (zero or not finite)",
+            value=list(values),
+            field="--quat-wxyz",
+        )
+    if not normalise and abs(norm - 1.0) > QUAT_INPUT_TOL:
+        raise InputError(
+            f"--quat-wxyz {shown} has norm {norm:.6g}; a unit quaternion [w x y z] is expected "
+            f"to within {QUAT_INPUT_TOL:g} (add --normalise to accept it and scale it to 1)",
+            value=list(values),
+            field="--quat-wxyz",
+        )
+    return q / norm
+
+
+def _joint2_angles_text(angles: Sequence[float]) -> str:
+    from longarm.robot.data import angle_text
+
+    return ", ".join(angle_text(a) for a in angles)
+
+
+def _joint2_angle(arm, value: float, name: str) -> float:
+    """``value`` snapped to the robot's joint-2 angle within Q2_INPUT_TOL of it, or an error
+    that lists the allowed angles exactly, in the user's terms (``name``: ``--q2``)."""
+    for angle in arm.joint2_angles:
+        if abs(angle - value) <= Q2_INPUT_TOL:
+            return angle
+    raise InputError(
+        f"{name} {value!r} rad is not one of the robot's joint-2 angles "
+        f"[{_joint2_angles_text(arm.joint2_angles)}] rad (to within {Q2_INPUT_TOL:g} rad; "
+        "'pi/6' and '-pi/6' are accepted as written)",
+        value=value,
+        field=name,
+    )
+
+
 def _reason_name(code: int) -> str:
     from longarm.ik.pieper import IKFailure
 
@@ -132,12 +188,16 @@ def _flag_names(bits: int) -> str:
 
 def _planned(args: argparse.Namespace):
     """Load the robot and the waypoints, and plan (shared by ``plan`` and ``view``)."""
+    from dataclasses import replace
+
     from longarm._util.progress import Progress
     from longarm.kinematics.model import LongArm
-    from longarm.planning.plan import plan, settings_from
     from longarm.path.waypoints import load_waypoints
+    from longarm.planning.plan import check_sampling, plan, settings_from
 
-    wf = load_waypoints(args.waypoints) if args.waypoints is not None else None
+    wf = None
+    if args.waypoints is not None:
+        wf = load_waypoints(args.waypoints, through=args.through)
     waypoints, settings = settings_from(
         wf,
         duration=args.duration,
@@ -148,18 +208,34 @@ def _planned(args: argparse.Namespace):
         degree=args.degree,
         fit_limits=args.fit_limits or None,
     )
+    from_file = f"q2 in {args.waypoints}" if args.waypoints is not None else "q2"
     with Progress("planning", 2, enabled=not args.quiet) as bar:
         arm = LongArm.load(args.robot)
+        q2_name = "--q2" if args.q2 is not None else from_file
+        settings = replace(settings, q2=_joint2_angle(arm, settings.q2, q2_name))
         bar.update()
-        result = plan(waypoints, settings, arm=arm)
+        try:
+            result = plan(waypoints, settings, arm=arm)
+        except InputError as exc:
+            duration = getattr(exc, "duration", None)
+            if exc.field != "dt" or duration is None:
+                raise
+            name = "--dt" if args.dt is not None else f"dt (in {args.waypoints})"
+            check_sampling(duration, settings.dt, name=name)  # raises, in the user's terms
+            raise
         bar.update()
     return arm, result
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
+    from longarm._util.io import check_output_file
     from longarm._util.progress import Progress
-    from longarm.planning.plan import write_outputs
+    from longarm.planning.plan import check_out_dir, write_outputs
 
+    # the places the files go, before the work
+    check_out_dir(args.out, name="--out")
+    if args.html is not None:
+        check_output_file(args.html, name="--html")
     arm, result = _planned(args)
     waypoints = result.waypoints
     source = args.waypoints if args.waypoints is not None else "the paper's example (Eq. 7)"
@@ -176,10 +252,11 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     print(result.trajectory.report.format())
     n_fig = 0 if args.no_plots else 8
     with Progress("writing files", n_fig, enabled=progress and n_fig > 0) as bar:
-        files = write_outputs(result, args.out, plots=not args.no_plots, progress=bar)
-    if args.html is not None:
-        files.append(_export_html(arm, result, args.html))
+        files = write_outputs(result, args.out, plots=not args.no_plots, progress=bar, name="--out")
     print(f"wrote {len(files)} files to {args.out}: " + ", ".join(p.name for p in files))
+    if args.html is not None:
+        page = _export_html(arm, result, args.html)
+        print(f"wrote the HTML page {page}")
     return 0
 
 
@@ -193,8 +270,10 @@ def _export_html(arm, result, path: Path) -> Path:
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
+    from longarm.viz.server import check_port_free
     from longarm.viz.viewer import run_viewer
 
+    check_port_free(args.port, "--port")  # before planning
     arm, result = _planned(args)
     tr = result.trajectory
     print(tr.report.format())
@@ -310,7 +389,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     _add_plan_options(p)
     p.add_argument(
-        "--port", type=int, default=0, help="HTTP port on 127.0.0.1 (default: a free one)"
+        "--port", type=_port, default=0, help="HTTP port on 127.0.0.1 (default 0: a free one)"
     )
     p.add_argument(
         "--fps", type=_positive_float, default=50.0, help="animation frames per second (default 50)"
@@ -334,9 +413,16 @@ def _parser() -> argparse.ArgumentParser:
         nargs=4,
         default=(1.0, 0.0, 0.0, 0.0),
         metavar=("W", "X", "Y", "Z"),
-        help="tool orientation in the world, scalar first (default identity)",
+        help="tool orientation in the world, scalar first, unit to within 1e-4 "
+        "(4-digit values such as 0.7071 pass; see --normalise) (default identity)",
     )
-    p.add_argument("--q2", type=float, default=0.0, help="locked joint-2 angle [rad] (default 0)")
+    p.add_argument(
+        "--normalise",
+        action="store_true",
+        help="accept a --quat-wxyz of any non-zero norm and scale it to 1 (default: it must be "
+        "unit to within 1e-4)",
+    )
+    p.add_argument("--q2", type=_angle, default=0.0, help=_q2_help("0"))
     p.add_argument("--limits", action="store_true", help="drop solutions outside the joint limits")
     p.set_defaults(func=_cmd_ik)
 
@@ -372,19 +458,23 @@ def _add_plan_options(p: argparse.ArgumentParser) -> None:
         nargs="?",
         type=Path,
         default=None,
-        help="waypoints YAML file (default: the paper's Eq. 7)",
+        help="waypoints YAML file (default: the paper's Eq. 7): `waypoints:` with `position` [m], "
+        "`quat_wxyz` (unit to within 1e-4, or any non-zero norm with `normalise: true` in the "
+        "file) and optional `time` [s]; optional duration, dt, q2, through, orientation, degree, "
+        "normalise. The options below override the file",
     )
     _add_robot_arg(p)
     p.add_argument("--duration", type=_positive_float, default=None, help="T_end [s] (paper: 12)")
     p.add_argument(
         "--dt", type=_positive_float, default=None, help="sampling step [s] (paper: 0.001)"
     )
-    p.add_argument("--q2", type=float, default=None, help="locked joint-2 angle [rad] (default 0)")
+    p.add_argument("--q2", type=_angle, default=None, help=_q2_help("0, or the file's q2"))
     p.add_argument(
         "--through",
         action=argparse.BooleanOptionalAction,
         default=None,
-        help="pass through every target (default: the paper's approximating spline)",
+        help="pass through every target, at the file's waypoint times if it gives them "
+        "(default: the file's `through`, else the paper's approximating spline)",
     )
     p.add_argument(
         "--orientation",
@@ -396,6 +486,50 @@ def _add_plan_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--fit-limits", action="store_true", help="stretch the duration to meet every joint limit"
     )
+
+
+#: A typed joint-2 angle matches one of the robot's to this [rad] (0.523599 is pi/6).
+Q2_INPUT_TOL = 1e-5
+
+
+def _angle(text: str) -> float:
+    from longarm.robot.data import parse_angle
+
+    try:
+        return parse_angle(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected an angle in rad (a number, or pi/6, -pi/6, ...), got {text!r}"
+        ) from None
+
+
+def _q2_help(default: str) -> str:
+    try:  # the built-in robot's angles; --robot may give others
+        from longarm.robot.data import load_robot_data
+
+        angles = "; the built-in arm's: " + ", ".join(
+            a.split(" (")[0]
+            for a in _joint2_angles_text(load_robot_data().joint2_angles).split(", ")
+        )
+    except LongArmError:
+        angles = ""
+    return (
+        "locked joint-2 angle [rad]: one of the robot's redundancy.joint2_angles"
+        f"{angles} (a number within {Q2_INPUT_TOL:g} rad of one, or written as pi/6, -pi/6, 0) "
+        f"(default {default})"
+    )
+
+
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(
+            f"expected a port number 0..65535 (0: any free port), got {text!r}"
+        )
+    return value
 
 
 def _positive_float(text: str) -> float:
@@ -418,6 +552,50 @@ def _positive_int(text: str) -> int:
     return value
 
 
+class _ClosedPipeSafe:
+    """Standard output that survives its reader leaving (``longarm plan | head -1``): on the
+    first broken pipe, output goes to /dev/null and the command carries on."""
+
+    def __init__(self, stream) -> None:
+        self._stream = stream
+        self.closed_pipe = False
+
+    def _drop(self) -> None:
+        self.closed_pipe = True
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, self._stream.fileno())
+            os.close(devnull)
+        except (OSError, ValueError, AttributeError):
+            pass
+
+    def write(self, text: str) -> int:
+        if self.closed_pipe:
+            return len(text)
+        try:
+            return self._stream.write(text)
+        except BrokenPipeError:
+            self._drop()
+            return len(text)
+
+    def flush(self) -> None:
+        if self.closed_pipe:
+            return
+        try:
+            self._stream.flush()
+        except BrokenPipeError:
+            self._drop()
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
+
+
+def _os_error_line(exc: OSError) -> str:
+    where = exc.filename if exc.filename is not None else None
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    return f"{where}: {reason}" if where is not None else reason
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``longarm`` console script. Returns the exit status."""
     parser = _parser()
@@ -426,17 +604,27 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = argparse.Namespace(func=_cmd_vibration, passthrough=argv[1:])
     else:
         args = parser.parse_args(argv)
+    stdout = sys.stdout
+    if not isinstance(stdout, _ClosedPipeSafe):
+        sys.stdout = _ClosedPipeSafe(stdout)
     try:
         return int(args.func(args))
-    except LongArmError as exc:
+    except (LongArmError, OutputError) as exc:
         print(f"longarm: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("longarm: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:  # e.g. `longarm plan | head`: the reader left; stop quietly
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 141
+    except BrokenPipeError:  # a pipe other than stdout
+        print("longarm: error: a pipe was closed", file=sys.stderr)
+        return 2
+    except OSError as exc:  # reading or writing a file: one line, path and reason
+        print(f"longarm: error: {_os_error_line(exc)}", file=sys.stderr)
+        return 2
+    finally:
+        if isinstance(sys.stdout, _ClosedPipeSafe):
+            sys.stdout.flush()
+        sys.stdout = stdout
 
 
 if __name__ == "__main__":  # pragma: no cover

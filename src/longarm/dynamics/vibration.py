@@ -18,9 +18,7 @@ the same for every timing of a path). The static sag itself is reported once.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -418,16 +416,10 @@ def format_table(table: VibrationTable) -> str:
 
 
 def _save(fig: Any, path: Path) -> Path:
-    """Write a figure atomically (temporary file in the same folder, then rename)."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".png", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format="png", dpi=110)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    """Write a figure atomically (the shared writer: temporary file, then rename)."""
+    from longarm._util.io import atomic_write
+
+    return atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=110))
 
 
 def write_plots(table: VibrationTable, out_dir: str | Path) -> list[Path]:

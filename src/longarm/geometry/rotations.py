@@ -26,6 +26,7 @@ from longarm._util.checks import as_batch, as_rotation
 from longarm.errors import InputError
 
 __all__ = [
+    "QUAT_INPUT_TOL",
     "UNIT_QUAT_TOL",
     "axis_angle_to_quat_wxyz",
     "check_unit_quat_wxyz",
@@ -52,6 +53,10 @@ __all__ = [
 
 #: Default tolerance on | |q| - 1 | for quaternions passed to the conversion functions.
 UNIT_QUAT_TOL = 1e-6
+#: Tolerance on | |q| - 1 | for quaternions users type (waypoints files, ``longarm ik
+#: --quat-wxyz``): 4-digit values such as 0.7071 pass; they are then normalised. The one
+#: definition for every user input.
+QUAT_INPUT_TOL = 1e-4
 
 # Below this angle [rad] the exp/log/Jacobian coefficients use their Taylor series.
 _SMALL_ANGLE = 1e-4

@@ -20,10 +20,10 @@ import numpy as np
 import pinocchio as pin
 
 from longarm._util.checks import as_batch
-from longarm.kinematics.chain import ChainChunk, SoAChain, chunk_frames
 from longarm.errors import InputError, RobotDataError
-from longarm.robot.data import RobotData, load_robot_data
 from longarm.geometry.rotations import matrix_angle_between
+from longarm.kinematics.chain import ChainChunk, SoAChain, chunk_frames
+from longarm.robot.data import RobotData, load_robot_data
 from longarm.robot.urdf import urdf_text
 
 __all__ = [
@@ -74,7 +74,7 @@ class BatchKinematics:
 class LongArm:
     """The long arm: its data, its Pinocchio model, and batched kinematics.
 
-    Build it with :meth:`load` (the robot in ``robots/long_arm``, through its committed URDF) or
+    Build it with :meth:`load` (the robot in ``robots/long_arm``, checked against its URDF) or
     :meth:`from_data` (any :class:`~longarm.robot.data.RobotData`, URDF generated in memory).
 
     Attributes:
@@ -93,7 +93,14 @@ class LongArm:
         self.robot_data = robot_data
         self.urdf = urdf
         self.urdf_path = urdf_path
-        self.model = pin.buildModelFromXML(urdf)
+        try:
+            self.model = pin.buildModelFromXML(urdf)
+        except (RuntimeError, ValueError, TypeError) as exc:
+            raise RobotDataError(
+                f"Pinocchio cannot build a model from the URDF: {str(exc).strip() or type(exc).__name__}",
+                path=urdf_path,
+                field=None,
+            ) from None
         self.data = self.model.createData()
         if self.model.nq != self.n_joints or self.model.nv != self.n_joints:
             raise RobotDataError(
@@ -109,6 +116,13 @@ class LongArm:
                     "expected a revolute joint about its z axis",
                     path=urdf_path,
                     field=self.model.names[k],
+                )
+        for frame_name in (TOOL_FRAME, WRIST_FRAME):
+            if not self.model.existFrame(frame_name):
+                raise RobotDataError(
+                    f"the URDF has no frame {frame_name!r} (a link of that name is expected)",
+                    path=urdf_path,
+                    field=frame_name,
                 )
         self._ik = None
         self.tool_frame_id = self.model.getFrameId(TOOL_FRAME)
@@ -135,18 +149,48 @@ class LongArm:
     # ------------------------------------------------------------------ construction
     @classmethod
     def load(cls, robot: str | Path | None = None) -> LongArm:
-        """Load a robot from its data file and the URDF beside it.
+        """Load a robot from its data file, the one source of truth.
+
+        The Pinocchio model is built from the URDF generated (in memory) from the data file.
+        The URDF beside the data file (same name, ``.urdf``), when there is one, must be what
+        the generator makes from it now: a stale URDF (the data file edited, the URDF not
+        regenerated) is refused, so that nothing reading that file (a viewer, another tool)
+        sees a different arm than this model.
 
         Args:
             robot: the data file (``.toml``) or its folder; ``None`` for the built-in long arm
-                (``robots/long_arm``). The URDF is the file of the same name with ``.urdf``;
-                when it is missing, it is generated in memory from the data file.
+                (``robots/long_arm``).
+
+        Raises:
+            RobotDataError: the data file is missing, unreadable or invalid (the file and the
+                field named), or the URDF beside it is out of date (regenerate it with
+                ``longarm urdf``).
         """
         robot_data = load_robot_data(robot)
+        text = urdf_text(robot_data)
         urdf_path = robot_data.source.with_suffix(".urdf")
-        if urdf_path.is_file():
-            return cls(robot_data, urdf_path.read_text(encoding="utf-8"), urdf_path)
-        return cls(robot_data, urdf_text(robot_data))
+        try:
+            committed = urdf_path.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            return cls(robot_data, text)
+        except (OSError, UnicodeDecodeError) as exc:
+            reason = getattr(exc, "strerror", None) or str(exc)
+            raise RobotDataError(
+                f"cannot read the URDF beside the data file: {reason}",
+                path=urdf_path,
+                field=None,
+                value=str(urdf_path),
+            ) from None
+        if committed != text:
+            regen = "longarm urdf" + ("" if robot is None else f" --robot {robot_data.source}")
+            raise RobotDataError(
+                f"out of date with {robot_data.source.name} (the data file changed since the "
+                f"URDF was generated); regenerate it with `{regen}`",
+                path=urdf_path,
+                field=None,
+                value=str(urdf_path),
+            )
+        return cls(robot_data, text, urdf_path)
 
     @classmethod
     def from_data(cls, robot_data: RobotData) -> LongArm:

@@ -30,7 +30,7 @@ import numpy as np
 import yaml
 
 from longarm.errors import InputError, WaypointError
-from longarm.geometry.rotations import _qconj, _qmul
+from longarm.geometry.rotations import QUAT_INPUT_TOL, _qconj, _qmul
 
 if TYPE_CHECKING:
     from longarm.path.tool_path import BSplinePath
@@ -53,7 +53,7 @@ DEFAULT_DURATION = 12.0
 DEFAULT_DT = 1e-3
 ORIENTATION_MODES = ("axis-angle", "so3")
 #: Waypoint quaternions must be unit to this (4-digit values such as the paper's 0.7071 pass).
-WAYPOINT_QUAT_TOL = 1e-4
+WAYPOINT_QUAT_TOL = QUAT_INPUT_TOL
 MIN_PATH_DEGREE, MAX_PATH_DEGREE = 2, 7
 
 # ---------------------------------------------------------------------------------------------
@@ -352,8 +352,12 @@ def _choice(doc: dict[str, Any], key: str, default: Any, choices: Sequence[Any],
     return value
 
 
-def load_waypoints(path: str | Path) -> WaypointsFile:
+def load_waypoints(path: str | Path, *, through: bool | None = None) -> WaypointsFile:
     """Read and check a waypoints file (format in the module docstring).
+
+    Args:
+        through: overrides the file's ``through`` (``longarm plan --through``); ``None``: the
+            file's value. Waypoint times are checked against the result.
 
     Raises:
         WaypointError: unreadable or invalid YAML, an unknown key, fewer than two waypoints, a
@@ -376,7 +380,9 @@ def load_waypoints(path: str | Path) -> WaypointsFile:
         raise WaypointError(f"not valid YAML{where}: {problem}", path=src) from None
     if not isinstance(doc, dict):
         raise WaypointError(
-            f"expected a mapping with a 'waypoints' list, got {type(doc).__name__}",
+            "the file is empty; expected a mapping with a 'waypoints' list"
+            if doc is None
+            else f"expected a mapping with a 'waypoints' list, got {doc!r:.60}",
             path=src,
             value=doc,
         )
@@ -432,7 +438,8 @@ def load_waypoints(path: str | Path) -> WaypointsFile:
     duration = _scalar(doc, "duration", src, positive=True)
     dt = _scalar(doc, "dt", src, positive=True)
     q2 = _scalar(doc, "q2", src)
-    through = _choice(doc, "through", False, (False, True), src)
+    if through is None:
+        through = _choice(doc, "through", False, (False, True), src)
     orientation = _choice(doc, "orientation", "axis-angle", ORIENTATION_MODES, src)
     degree = _choice(doc, "degree", 4, range(MIN_PATH_DEGREE, MAX_PATH_DEGREE + 1), src)
     _check_times(wps, duration, through, src)

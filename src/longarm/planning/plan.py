@@ -2,28 +2,48 @@
 
 :func:`plan` does the work; :func:`write_outputs` writes ``trajectory.csv`` (a header naming
 every column), ``trajectory.npz`` (the same arrays), ``summary.json`` and the paper's figures,
-each atomically (temporary file, then rename), so an interrupted run never leaves a half-written
-file. With no waypoints it runs the paper's example (Eq. 7, 12 s, 1 ms, quartic, axis-angle,
-q2 = 0).
+as one set: they are written into a temporary folder beside the output folder, which replaces
+it at the end (:func:`longarm._util.io.atomic_dir`), so the folder holds the complete previous
+set or the complete new one, never a mix or a part. With no waypoints it runs the paper's
+example (Eq. 7, 12 s, 1 ms, quartic, axis-angle, q2 = 0).
+
+Before any work the sample count ``duration / dt`` is checked against :data:`MAX_SAMPLES` (and
+the memory it needs against the memory available), so an absurd ``dt`` is refused at once with
+the estimate instead of running out of memory.
 """
 
 from __future__ import annotations
 
 import json
+import math
+import os
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from longarm._util.io import atomic_write, atomic_write_text
+from longarm._util.io import atomic_dir, atomic_write, atomic_write_text, check_output_dir
 from longarm.errors import InputError, PathContinuityError, UnreachableError
 from longarm.kinematics.model import LongArm
 from longarm.path.tool_path import BSplinePath
-from longarm.trajectory.joint_trajectory import JointTrajectory
 from longarm.path.waypoints import Waypoint, WaypointsFile, paper_waypoints
+from longarm.trajectory.joint_trajectory import JointTrajectory
 
-__all__ = ["CSV_COLUMNS", "PlanResult", "PlanSettings", "plan", "write_outputs"]
+__all__ = [
+    "BYTES_PER_SAMPLE",
+    "CSV_COLUMNS",
+    "DATA_FILES",
+    "MAX_SAMPLES",
+    "PlanResult",
+    "PlanSettings",
+    "check_out_dir",
+    "check_sampling",
+    "is_output_name",
+    "plan",
+    "sample_count",
+    "write_outputs",
+]
 
 #: Columns of trajectory.csv, in order (units in the README and summary.json).
 CSV_COLUMNS = (
@@ -34,6 +54,12 @@ CSV_COLUMNS = (
 )
 #: Relative margin added to the time-scaling factor of ``fit_limits``.
 FIT_MARGIN = 1e-6
+#: The most samples a plan may have (about 170x the paper's 12,001: 12 s at 6 us).
+MAX_SAMPLES = 2_000_000
+#: Peak memory per sample of a plan with its files [bytes] (measured: about 1.8 kB; margin).
+BYTES_PER_SAMPLE = 2_500
+#: The files of a result besides the figures.
+DATA_FILES = ("trajectory.csv", "trajectory.npz", "summary.json")
 
 _UNITS = {
     "t": "s",
@@ -109,6 +135,103 @@ def settings_from(
     return waypoints, replace(base, **given)
 
 
+def sample_count(duration: float, dt: float) -> int:
+    """How many samples :meth:`BSplinePath.sample` gives for ``duration`` and ``dt`` [s]: every
+    ``dt`` from 0, plus the end when ``dt`` does not divide the duration."""
+    n = math.floor(duration / dt + 1e-9)
+    return n + 1 + (1 if duration - n * dt > 1e-9 * duration else 0)
+
+
+def _available_memory() -> int | None:
+    """Physical memory available now [bytes], or ``None`` where the system does not say."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+def _round_up(x: float) -> float:
+    """``x`` rounded up to 2 significant digits."""
+    step = 10.0 ** (math.floor(math.log10(x)) - 1)
+    return float(f"{math.ceil(x / step - 1e-9) * step:.2g}")
+
+
+def _gb(n_bytes: float) -> str:
+    return f"{n_bytes / 1e9:.2g} GB" if n_bytes >= 1e8 else f"{n_bytes / 1e6:.0f} MB"
+
+
+def check_sampling(duration: float, dt: float, *, name: str = "dt") -> int:
+    """Check that sampling ``duration`` every ``dt`` [s] gives a usable plan, before any work:
+    at least 3 samples (what the joint rates need), at most :data:`MAX_SAMPLES`, and an
+    estimated memory (:data:`BYTES_PER_SAMPLE` each) within the memory available. Returns the
+    sample count.
+
+    Args:
+        name: how the user gave ``dt`` (``"--dt"`` on the command line), for the message.
+
+    Raises:
+        InputError: ``field="dt"``, ``value=dt``; the message says what ``dt`` gives over the
+            path and the bound it must meet, in the user's terms.
+    """
+    n = sample_count(duration, dt)
+    over = f"{name} {dt:g} s gives {n:,} sample{'s' if n != 1 else ''} over the {duration:g} s path"
+    if n < 3:
+        raise InputError(
+            f"{over} (its ends); a joint trajectory needs at least 3: {name} must be less than "
+            f"{duration:g} s (the paper samples every 0.001 s)",
+            value=dt,
+            field="dt",
+        )
+    need = n * BYTES_PER_SAMPLE
+    limit = MAX_SAMPLES
+    available = _available_memory()
+    why = f"the limit is {MAX_SAMPLES:,} samples"
+    by_memory = None if available is None else max(3, available // 2 // BYTES_PER_SAMPLE)
+    if by_memory is not None and by_memory < MAX_SAMPLES:
+        limit = by_memory
+        why = f"half the memory available ({_gb(available)}) allows {limit:,} samples"
+    if n > limit:
+        smallest = duration / (limit - 1)
+        raise InputError(
+            f"{over}, about {_gb(need)} of memory; {why}: {name} must be at least "
+            f"{_round_up(smallest):g} s",
+            value=dt,
+            field="dt",
+        )
+    return n
+
+
+def is_output_name(name: str) -> bool:
+    """Whether a file name in an output folder is one a plan writes (so a folder holding only
+    such files may be replaced by a new result): the data files, the figures, an HTML page, or
+    a temporary file of an interrupted write."""
+    from longarm.viz.plots import FIGURES
+
+    return (
+        name in DATA_FILES
+        or name in FIGURES
+        or name.endswith(".html")
+        or (name.startswith(".") and name.endswith(".tmp"))
+    )
+
+
+def check_out_dir(out_dir: str | Path, *, name: str | None = None) -> Path:
+    """Check, before planning, that :func:`write_outputs` can write ``out_dir``: a folder (new,
+    or holding an earlier result only), not on ``/proc``, ``/sys`` or ``/dev``, writable.
+
+    Raises:
+        OutputError: naming the folder and the reason.
+    """
+    return check_output_dir(out_dir, replaceable=is_output_name, name=name)
+
+
 def _check_waypoints_reachable(arm: LongArm, waypoints: tuple[Waypoint, ...], q2: float) -> None:
     from longarm.geometry.rotations import quat_wxyz_to_matrix
 
@@ -170,6 +293,11 @@ def _plan_once(arm: LongArm, wps: tuple[Waypoint, ...], s: PlanSettings) -> Plan
     path = BSplinePath(
         wps, duration=s.duration, through=s.through, orientation=s.orientation, degree=s.degree
     )
+    try:
+        check_sampling(path.duration, s.dt)
+    except InputError as exc:
+        exc.duration = path.duration  # for a caller that rewords it (the CLI: "--dt")
+        raise
     samples = path.sample(dt=s.dt)
     try:
         tr = arm.joint_trajectory(samples, s.q2)
@@ -243,26 +371,46 @@ def summary(result: PlanResult, files: list[Path] | None = None) -> dict[str, An
 
 
 def write_outputs(
-    result: PlanResult, out_dir: str | Path, *, plots: bool = True, progress=None
+    result: PlanResult,
+    out_dir: str | Path,
+    *,
+    plots: bool = True,
+    progress: Any = None,
+    name: str | None = None,
 ) -> list[Path]:
-    """Write trajectory.csv, trajectory.npz, summary.json and (``plots``) Figs. 3-10 into
-    ``out_dir``, each atomically. Returns the paths written."""
+    """Write trajectory.csv, trajectory.npz, summary.json and (``plots``) Figs. 3-10 as the
+    folder ``out_dir``, as one set: into a temporary folder beside it, which then replaces it
+    (an earlier result there, figures included, is replaced as a whole; a failed or killed
+    write leaves the earlier result as it was). Returns the paths written.
+
+    Args:
+        progress: a :class:`longarm._util.progress.Progress` updated once per figure.
+        name: how to call the folder in messages (``"--out"``).
+
+    Raises:
+        OutputError: the folder is a file, on a special file system, not writable, holds files
+            that are not a longarm result, or the disk fills up; the message names the path
+            and the reason.
+    """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     table = _table(result)
-    files = [
+    names = list(DATA_FILES)
+    if plots:
+        from longarm.viz.plots import FIGURES
+
+        names[2:2] = list(FIGURES)
+    with atomic_dir(out, replaceable=is_output_name, name=name) as tmp:
         atomic_write(
-            out / "trajectory.csv",
+            tmp / "trajectory.csv",
             lambda fh: np.savetxt(
                 fh, table, delimiter=",", header=",".join(CSV_COLUMNS), comments="", fmt="%.17g"
             ),
-        ),
-        atomic_write(out / "trajectory.npz", lambda fh: np.savez(fh, **_arrays(result))),
-    ]
-    if plots:
-        from longarm.viz.plots import write_figures
+        )
+        atomic_write(tmp / "trajectory.npz", lambda fh: np.savez(fh, **_arrays(result)))
+        if plots:
+            from longarm.viz.plots import write_figures
 
-        files += write_figures(result.trajectory, out, progress=progress)
-    text = json.dumps(summary(result, [*files, out / "summary.json"]), indent=2)
-    files.append(atomic_write_text(out / "summary.json", text))
-    return files
+            write_figures(result.trajectory, tmp, progress=progress)
+        text = json.dumps(summary(result, [out / n for n in names]), indent=2)
+        atomic_write_text(tmp / "summary.json", text)
+    return [out / n for n in names]

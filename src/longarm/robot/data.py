@@ -27,14 +27,30 @@ __all__ = [
     "JointSpec",
     "LinkBody",
     "RobotData",
+    "angle_text",
     "default_robot_file",
     "dh_chain",
     "dh_transform",
     "load_robot_data",
+    "parse_angle",
 ]
 
-#: Folder of the built-in robot (in a source checkout: ``<repo>/robots/long_arm``).
-DEFAULT_ROBOT_DIR = Path(__file__).resolve().parents[3] / "robots" / "long_arm"
+
+def _builtin_robot_dir() -> Path:
+    """Where the built-in robot's files are: ``<repo>/robots/long_arm`` in a source checkout
+    (``PYTHONPATH=src`` or an editable install), else the copy a wheel ships inside the package
+    (``longarm/robot/_builtin/long_arm``, made by the build step in ``setup.py``)."""
+    here = Path(__file__).resolve()
+    repo = here.parents[3]
+    checkout = repo / "robots" / "long_arm"
+    if (repo / "pyproject.toml").is_file() and (checkout / "long_arm.toml").is_file():
+        return checkout
+    return here.parent / "_builtin" / "long_arm"
+
+
+#: Folder of the built-in robot (in a source checkout: ``<repo>/robots/long_arm``; installed
+#: from a wheel: the copy inside the package).
+DEFAULT_ROBOT_DIR = _builtin_robot_dir()
 
 _N_JOINTS = 7
 _JOINT_NAMES = tuple(f"joint{i}" for i in range(1, _N_JOINTS + 1))
@@ -171,13 +187,52 @@ class RobotData:
         return np.array([[r.theta_offset, r.d, r.a, r.alpha] for r in self.dh])
 
 
+def parse_angle(text: str | float) -> float:
+    """An angle [rad] from a number or a multiple of pi as people write it: ``0.5236``,
+    ``pi/6``, ``-pi/6``, ``2*pi/3``, ``-0.5 * pi``.
+
+    Raises:
+        ValueError: not a number nor such an expression.
+    """
+    if isinstance(text, int | float) and not isinstance(text, bool):
+        return float(text)
+    value = str(text).strip()
+    m = _PI_RE.match(value)
+    if m:
+        num = float(m["num"]) if m["num"] else 1.0
+        den = float(m["den"]) if m["den"] else 1.0
+        if den == 0:
+            raise ValueError(f"division by zero in {text!r}")
+        return (-1.0 if m["sign"] == "-" else 1.0) * num * math.pi / den
+    x = float(value)  # ValueError for anything else
+    if not math.isfinite(x):
+        raise ValueError(f"not a finite angle: {text!r}")
+    return x
+
+
+def angle_text(x: float) -> str:
+    """An angle [rad] as a multiple of pi when it is one (``-pi/6 (-0.5235987755982988)``),
+    else its exact value (``repr``)."""
+    if x == 0:
+        return "0"
+    for den in range(1, 13):
+        k = round(x * den / math.pi)
+        if k and abs(x - k * math.pi / den) <= 1e-12 * max(1.0, abs(x)) and math.gcd(k, den) == 1:
+            sign = "-" if k < 0 else ""
+            num = "" if abs(k) == 1 else f"{abs(k)}*"
+            frac = "" if den == 1 else f"/{den}"
+            return f"{sign}{num}pi{frac} ({x!r})"
+    return repr(float(x))
+
+
 def default_robot_file() -> Path:
     """The built-in long arm's data file, ``robots/long_arm/long_arm.toml``."""
     path = DEFAULT_ROBOT_DIR / "long_arm.toml"
     if not path.is_file():
         raise RobotDataError(
-            "the built-in robot data file is not there; longarm must be installed from a source "
-            "checkout (pip install -e .) so that robots/ is next to src/",
+            "the built-in robot data file is not there: this longarm was installed without its "
+            "robot data (build it with `pip install .` or `pip wheel .` from a source checkout, "
+            "whose build step copies robots/ into the package), or pass --robot FILE",
             path=path,
             field=None,
         )
@@ -210,7 +265,18 @@ def load_robot_data(path: str | Path | None = None) -> RobotData:
     try:
         raw = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise RobotDataError("file not found", path=path, field=None) from None
+        raise RobotDataError("file not found", path=path, field=None, value=str(path)) from None
+    except OSError as exc:
+        raise RobotDataError(
+            f"cannot read the robot data file: {exc.strerror or exc}",
+            path=path,
+            field=None,
+            value=str(path),
+        ) from None
+    except UnicodeDecodeError as exc:
+        raise RobotDataError(
+            f"not a text file (not UTF-8 at byte {exc.start})", path=path, field=None
+        ) from None
     except tomllib.TOMLDecodeError as exc:
         raise RobotDataError(f"not valid TOML: {exc}", path=path, field=None) from None
     return _Parser(path, raw).parse()

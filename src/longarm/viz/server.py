@@ -52,6 +52,7 @@ __all__ = [
     "MeshcatServer",
     "MeshcatServerError",
     "camera_fit",
+    "check_port_free",
     "main",
     "static_html",
 ]
@@ -64,6 +65,8 @@ VIEW_DIRECTION = np.array([1.0, -1.4, 0.8]) / np.linalg.norm([1.0, -1.4, 0.8])
 _MAIN_JS = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
 #: How often the server checks that its parent is still alive [s].
 _PARENT_POLL_S = 0.5
+#: The server's exit status when it cannot bind its sockets (a busy port).
+_EXIT_BIND = 3
 
 
 # ---------------------------------------------------------------------------------------------
@@ -98,7 +101,12 @@ def _serve(http_port: int, zmq_port: int, parent_pid: int | None) -> None:
             self.web_url = f"http://{LOOPBACK}:{self.fileserver_port}/static/"
             self.tree = SceneTree()
 
-    bridge = LoopbackBridge()
+    try:
+        bridge = LoopbackBridge()
+    except OSError as exc:  # a busy port: one line for the parent to relay, no traceback
+        which = f"port {http_port}" if http_port else "a port"
+        print(f"cannot listen on {which} of {LOOPBACK}: {exc.strerror or exc}", file=sys.stderr)
+        sys.exit(_EXIT_BIND)
     loop = tornado.ioloop.IOLoop.current()
 
     for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
@@ -318,6 +326,25 @@ def _check_port(value: object, name: str) -> int:
     return int(value)
 
 
+def check_port_free(port: int, name: str = "http_port") -> None:
+    """Raise :class:`MeshcatServerError` (one line, ``field=name``) if ``port`` on 127.0.0.1
+    cannot be listened on (in use, or reserved); 0 (any free port) always passes."""
+    if port == 0:
+        return
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as tornado binds
+        try:
+            probe.bind((LOOPBACK, port))
+        except OSError as exc:
+            reason = exc.strerror or str(exc)
+            raise MeshcatServerError(
+                f"{name} {port}: cannot listen on {LOOPBACK}:{port} ({reason}); choose another "
+                "port, or 0 for a free one",
+                value=port,
+                field=name,
+            ) from None
+
+
 class MeshcatServer:
     """The loopback meshcat server as a child process (its own session, so that a Ctrl-C in
     the terminal reaches only the parent, which then stops it).
@@ -333,6 +360,8 @@ class MeshcatServer:
     def __init__(self, *, http_port: int = 0, zmq_port: int = 0, timeout: float = 30.0) -> None:
         http_port = _check_port(http_port, "http_port")
         zmq_port = _check_port(zmq_port, "zmq_port")
+        for port, name in ((http_port, "http_port"), (zmq_port, "zmq_port")):
+            check_port_free(port, name)
         self._log: IO[bytes] = tempfile.TemporaryFile()
         args = [sys.executable, "-u", "-m", "longarm.viz.server"]
         args += ["--http-port", str(http_port), "--zmq-port", str(zmq_port)]
@@ -399,7 +428,9 @@ class MeshcatServer:
             text = self._log.read().decode("utf-8", "replace").strip()
         except (OSError, ValueError):
             return ""
-        return f":\n{text[-2000:]}" if text else ""
+        if not text:
+            return ""
+        return f": {text}" if "\n" not in text else f":\n{text[-2000:]}"
 
     def alive(self) -> bool:
         """Whether the server process is running."""
