@@ -2,16 +2,29 @@
 
 from __future__ import annotations
 
+import errno
 import json
+import os
+import stat
 
 import numpy as np
 import pytest
 
-from longarm import UnreachableError, Waypoint, save_waypoints
+from longarm import InputError, UnreachableError, Waypoint, save_waypoints
 from longarm.cli.main import main
-from longarm.planning.plan import CSV_COLUMNS, PlanSettings, plan, settings_from, write_outputs
-from longarm.viz.plots import FIGURES
+from longarm.errors import OutputError
 from longarm.path.waypoints import WaypointsFile
+from longarm.planning.plan import (
+    CSV_COLUMNS,
+    DATA_FILES,
+    PlanSettings,
+    check_sampling,
+    plan,
+    sample_count,
+    settings_from,
+    write_outputs,
+)
+from longarm.viz.plots import FIGURES, spin_note
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -68,16 +81,80 @@ def test_outputs_are_complete(paper_result, tmp_path):
         assert (tmp_path / name).read_bytes()[:8] == PNG_MAGIC
 
 
-def test_a_failed_write_leaves_no_file(paper_result, tmp_path, monkeypatch):
-    def boom(*args, **kwargs):
-        raise OSError("disk full")
+def test_a_failed_write_keeps_the_previous_set(paper_result, tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    previous = write_outputs(paper_result, out, plots=False)
+    before = {p.name: p.read_bytes() for p in previous}
 
-    monkeypatch.setattr(np, "savez", boom)
-    with pytest.raises(OSError, match="disk full"):
-        write_outputs(paper_result, tmp_path, plots=False)
-    assert [p.name for p in tmp_path.iterdir()] == [
-        "trajectory.csv"
-    ]  # written before; no npz, no temp
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(np, "savez", full)
+    with pytest.raises(OutputError, match=r"cannot write .*out/trajectory\.npz: No space left"):
+        write_outputs(paper_result, out, plots=False)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # the old set, whole
+    assert [p.name for p in tmp_path.iterdir()] == ["out"]  # no temporary folder or file
+
+
+def test_a_rerun_without_plots_removes_the_old_figures(paper_result, tmp_path):
+    write_outputs(paper_result, tmp_path / "out")
+    assert (tmp_path / "out" / "fig03_tcp_z.png").is_file()
+    files = write_outputs(paper_result, tmp_path / "out", plots=False)
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == sorted(DATA_FILES)
+    assert [p.name for p in files] == list(DATA_FILES)
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["files"] == list(DATA_FILES)
+
+
+def test_figures_are_readable_by_others(paper_result, tmp_path):
+    umask = os.umask(0o022)
+    try:
+        write_outputs(paper_result, tmp_path / "out")
+    finally:
+        os.umask(umask)
+    for p in (tmp_path / "out").iterdir():
+        assert stat.S_IMODE(p.stat().st_mode) == 0o644, p.name
+
+
+def test_the_figure_note_names_the_joints_the_report_names(paper_result):
+    note = spin_note(paper_result.trajectory)
+    assert note == "joints 5, 7 beyond their speed limits (peaks 32, 32.1 rad/s)"
+    text = paper_result.trajectory.report.format()
+    assert "joint 5 velocity" in text and "joint 7 velocity" in text
+    assert "joint 6 velocity" not in text  # joint 6 speeds up, within its limit: not named
+
+
+@pytest.mark.parametrize(
+    ("dt", "pattern"),
+    [
+        (100.0, r"dt 100 s gives 2 samples over the 12 s path .*must be less than 12 s"),
+        (12.0, r"dt 12 s gives 2 samples"),
+        (
+            1e-6,
+            r"dt 1e-06 s gives 12,000,001 samples over the 12 s path, about 30 GB of memory; .*"
+            r"dt must be at least",
+        ),
+    ],
+)
+def test_the_sample_count_is_checked_before_sampling(arm, monkeypatch, dt, pattern):
+    from longarm.path.tool_path import BSplinePath
+
+    def never(*args, **kwargs):
+        raise AssertionError("sampled")
+
+    monkeypatch.setattr(BSplinePath, "sample", never)
+    with pytest.raises(InputError, match=pattern) as e:
+        plan(settings=PlanSettings(dt=dt), arm=arm)
+    assert e.value.field == "dt" and e.value.value == dt
+
+
+def test_sample_count_matches_the_path(arm):
+    from longarm.path.tool_path import BSplinePath
+
+    path = BSplinePath(REACHABLE, duration=10.0)
+    for dt in (1e-3, 0.3, 0.7, 3.0, 6.0, 9.99):
+        assert sample_count(10.0, dt) == path.sample(dt).t.shape[0], dt
+    assert check_sampling(12.0, 1e-3) == 12001
 
 
 def test_settings_precedence():

@@ -346,7 +346,8 @@ def atomic_dir(
         yield staging
     except OSError as exc:
         shutil.rmtree(staging, ignore_errors=True)
-        err = _output_error(real, exc)
+        named = Path(os.path.abspath(exc.filename)) if isinstance(exc.filename, str) else None
+        err = _output_error(named if named is not None else real, exc)
         if staging == err.path or staging in err.path.parents:
             shown = Path(target) / err.path.relative_to(staging)
             err = OutputError(

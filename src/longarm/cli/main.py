@@ -596,10 +596,27 @@ def _os_error_line(exc: OSError) -> str:
     return f"{where}: {reason}" if where is not None else reason
 
 
+def _negative_angles(argv: list[str]) -> list[str]:
+    """``--q2 -pi/6`` as ``--q2=-pi/6`` (argparse takes a value starting with '-' for an option
+    unless it is a plain negative number)."""
+    from longarm.robot.data import _PI_RE
+
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        if argv[i] == "--q2" and i + 1 < len(argv) and _PI_RE.match(argv[i + 1]):
+            out.append(f"--q2={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(argv[i])
+        i += 1
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``longarm`` console script. Returns the exit status."""
     parser = _parser()
-    argv = list(sys.argv[1:] if argv is None else argv)
+    argv = _negative_angles(list(sys.argv[1:] if argv is None else argv))
     if argv[:1] == ["vibration"]:  # its own options, parsed by longarm.dynamics.vibration.main
         args = argparse.Namespace(func=_cmd_vibration, passthrough=argv[1:])
     else:

@@ -25,7 +25,7 @@ if TYPE_CHECKING:
 
     from longarm.trajectory.joint_trajectory import JointTrajectory
 
-__all__ = ["FIGURES", "figure", "write_figures"]
+__all__ = ["FIGURES", "figure", "spin_note", "write_figures"]
 
 _JOINT_COLOURS = (
     "tab:blue",
@@ -52,11 +52,36 @@ def _mark_singular(ax, tr: JointTrajectory) -> None:
     ax.axvspan(t0, t1, color="tab:red", alpha=0.12, lw=0, label="near-singular J")
     wrist = next((s for s in rep.singularities if s.kind == "wrist"), None)
     note = f"sigma_min(J) = {rep.sigma_min:.2g} at t = {rep.t_sigma_min:.2f} s"
-    if wrist is not None and wrist.spinning_joints:
-        spin = ", ".join(f"q{j}" for j, _ in wrist.spinning_joints)
-        note += f"\nwrist {wrist.distance:.2g} rad from alignment: {spin} spin up"
+    if wrist is not None:
+        note += f"\nwrist {wrist.distance:.2g} rad from alignment"
+        beyond = spin_note(tr)
+        if beyond:
+            note += f": {beyond}"
     ax.text(
         0.01, 0.98, note, transform=ax.transAxes, va="top", ha="left", fontsize=8, color="tab:red"
+    )
+
+
+def spin_note(tr: JointTrajectory) -> str:
+    """The joints the report names as spinning up at the wrist singularity beyond their speed
+    limits, as the figures' note says it (``"joints 5, 7 beyond their speed limits (peaks 32,
+    32.1 rad/s)"``); empty when none is. A joint that speeds up but stays within its limit
+    (joint 6 on the paper's path) is not named, as the report does not list it."""
+    rep = tr.report
+    wrist = next((s for s in rep.singularities if s.kind == "wrist"), None)
+    if wrist is None:
+        return ""
+    spinning = {j for j, _ in wrist.spinning_joints}
+    over = sorted(
+        (v.joint, v.peak) for v in rep.violations if v.kind == "velocity" and v.joint in spinning
+    )
+    if not over:
+        return ""
+    joints = ", ".join(str(j) for j, _ in over)
+    peaks = ", ".join(f"{p:.3g}" for _, p in over)
+    s = "s" if len(over) > 1 else ""
+    return (
+        f"joint{s} {joints} beyond {'their' if s else 'its'} speed limit{s} (peak{s} {peaks} rad/s)"
     )
 
 
