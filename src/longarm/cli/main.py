@@ -368,7 +368,8 @@ def _parser() -> argparse.ArgumentParser:
         "--out",
         type=Path,
         default=Path("longarm-out"),
-        help="output folder (default ./longarm-out)",
+        help="output folder (default ./longarm-out), new or holding an earlier result, which "
+        "the new set replaces as a whole at the end",
     )
     p.add_argument("--no-plots", action="store_true", help="do not write the figures")
     p.add_argument(
@@ -402,14 +403,18 @@ def _parser() -> argparse.ArgumentParser:
     _add_robot_arg(p)
     where = p.add_mutually_exclusive_group(required=True)
     where.add_argument(
-        "--xyz", type=float, nargs=3, metavar=("X", "Y", "Z"), help="TCP position [m]"
+        "--xyz", type=_finite_float, nargs=3, metavar=("X", "Y", "Z"), help="TCP position [m]"
     )
     where.add_argument(
-        "--q", type=float, nargs=7, metavar="Q", help="take the pose from FK of this q [rad]"
+        "--q",
+        type=_finite_float,
+        nargs=7,
+        metavar="Q",
+        help="take the pose from FK of this q [rad]",
     )
     p.add_argument(
         "--quat-wxyz",
-        type=float,
+        type=_finite_float,
         nargs=4,
         default=(1.0, 0.0, 0.0, 0.0),
         metavar=("W", "X", "Y", "Z"),
@@ -482,7 +487,14 @@ def _add_plan_options(p: argparse.ArgumentParser) -> None:
         default=None,
         help="orientation method (paper: axis-angle)",
     )
-    p.add_argument("--degree", type=int, default=None, help="B-spline degree (paper: 4)")
+    p.add_argument(
+        "--degree",
+        type=int,
+        choices=range(2, 8),
+        metavar="{2..7}",
+        default=None,
+        help="B-spline degree, 2 to 7 (paper: 4)",
+    )
     p.add_argument(
         "--fit-limits", action="store_true", help="stretch the duration to meet every joint limit"
     )
@@ -529,6 +541,16 @@ def _port(text: str) -> int:
         raise argparse.ArgumentTypeError(
             f"expected a port number 0..65535 (0: any free port), got {text!r}"
         )
+    return value
+
+
+def _finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if value != value or value in (float("inf"), float("-inf")):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
     return value
 
 
