@@ -238,3 +238,18 @@ def test_check_output_file(tmp_path):
     with pytest.raises(OutputError, match="does not exist"):
         check_output_file(tmp_path / "nope" / "p.html")
     assert _names(tmp_path) == []
+
+
+def test_the_vibration_figures_use_the_shared_writer(tmp_path):
+    """They were written with a private helper that left them 0600 (mkstemp's mode)."""
+    from matplotlib.figure import Figure
+
+    from longarm.dynamics.vibration import _save
+
+    umask = os.umask(0o022)
+    try:
+        path = _save(Figure(figsize=(1, 1)), tmp_path / "vibration_deviation.png")
+    finally:
+        os.umask(umask)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o644
+    assert path.read_bytes()[:4] == b"\x89PNG" and _names(tmp_path) == [path.name]

@@ -459,6 +459,6 @@ def load_waypoints(path: str | Path, *, through: bool | None = None) -> Waypoint
 def save_waypoints(path: str | Path, data: WaypointsFile | Sequence[Waypoint]) -> Path:
     """Write a waypoints file (a :class:`WaypointsFile`, or just waypoints with the defaults)."""
     wf = data if isinstance(data, WaypointsFile) else WaypointsFile(waypoints=tuple(data))
-    out = Path(path)
-    out.write_text(wf.to_yaml(), encoding="utf-8")
-    return out
+    from longarm._util.io import atomic_write_text
+
+    return atomic_write_text(Path(path), wf.to_yaml())
