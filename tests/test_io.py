@@ -253,3 +253,10 @@ def test_the_vibration_figures_use_the_shared_writer(tmp_path):
         os.umask(umask)
     assert stat.S_IMODE(path.stat().st_mode) == 0o644
     assert path.read_bytes()[:4] == b"\x89PNG" and _names(tmp_path) == [path.name]
+
+
+def test_the_current_folder_is_not_replaced(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    for target in (".", str(tmp_path), str(tmp_path.parent)):
+        with pytest.raises(OutputError, match="is the current folder or holds it"):
+            check_output_dir(target, name="--out")

@@ -207,6 +207,13 @@ def check_output_dir(
             raise fail(f"is {kind}; give a folder (new or from an earlier run)", "not a folder")
         if os.path.ismount(real):
             raise fail("is a mount point; choose a folder inside it", "mount point")
+        cwd = Path(os.path.realpath(os.getcwd()))
+        if real == cwd or real in cwd.parents:
+            raise fail(
+                "is the current folder or holds it, and would be replaced as a whole; give a "
+                "folder inside it (e.g. longarm-out)",
+                "current folder",
+            )
         if replaceable is not None:
             try:
                 foreign = sorted(n for n in os.listdir(real) if not replaceable(n))
