@@ -142,7 +142,7 @@ def _cycles() -> list[list[str]]:
         stack.append(m)
         for n in sorted(edges[m]):
             if state.get(n) == 1:
-                cycles.append(stack[stack.index(n) :] + [n])
+                cycles.append([*stack[stack.index(n) :], n])
             elif n not in state:
                 visit(n, stack)
         stack.pop()
@@ -196,7 +196,9 @@ def test_the_scan_sees_a_violation(tmp_path, monkeypatch):
     assert any("lines (over" in b for b in bad)
 
 
-@pytest.mark.parametrize("module", sorted(m for m in MODULES if m.count(".") == 1 and MODULES[m].name == "__init__.py"))
+@pytest.mark.parametrize(
+    "module", sorted(m for m in MODULES if m.count(".") == 1 and MODULES[m].name == "__init__.py")
+)
 def test_subpackages_curate_their_api(module):
     tree = ast.parse(MODULES[module].read_text(encoding="utf-8"))
     assert ast.get_docstring(tree), f"{module} has no docstring"

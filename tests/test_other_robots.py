@@ -10,6 +10,7 @@ import pinocchio as pin
 import pytest
 
 from longarm import InputError, UnreachableError
+from longarm.geometry.rotations import quat_wxyz_to_matrix, quat_xyzw_to_wxyz
 from longarm.robots_other.standard import (
     MAX_JOINT_STEP,
     default_waypoints,
@@ -17,7 +18,6 @@ from longarm.robots_other.standard import (
     plan_robot_path,
     solve_ik_path,
 )
-from longarm.geometry.rotations import quat_wxyz_to_matrix, quat_xyzw_to_wxyz
 from longarm.viz.viewer import Viewer, build_scene
 
 #: IK residual [m], [rad] (the solver's tolerance on the SE(3) error is 1e-10).

@@ -30,8 +30,12 @@ def retimed(arm, so3_path):
 def test_uniform_grid_rest_to_rest_and_monotone_path_time(retimed, so3_path):
     tr, dt = retimed, 1e-3
     steps = np.diff(tr.t)
-    assert tr.t[0] == 0.0 and np.allclose(steps[:-1], dt, atol=1e-12) and 0 < steps[-1] <= dt + 1e-12
-    assert tr.path_time[0] == 0.0 and tr.path_time[-1] == pytest.approx(so3_path.duration, abs=1e-12)
+    assert (
+        tr.t[0] == 0.0 and np.allclose(steps[:-1], dt, atol=1e-12) and 0 < steps[-1] <= dt + 1e-12
+    )
+    assert tr.path_time[0] == 0.0 and tr.path_time[-1] == pytest.approx(
+        so3_path.duration, abs=1e-12
+    )
     assert np.all(np.diff(tr.path_time) >= 0.0)
     for x in (tr.dq, tr.ddq):
         assert np.abs(x[0]).max() < 1e-9 and np.abs(x[-1]).max() < 1e-9
@@ -81,10 +85,14 @@ def test_the_paper_timing_is_infeasible_and_says_what_helps(arm, so3_path):
 
 def test_no_continuous_motion_names_families_times_and_the_working_q2(arm):
     path = BSplinePath(paper_waypoints(), duration=12.0)
-    with pytest.raises(UnreachableError, match=r"no continuous motion exists with q2 = 0\.523599 rad") as e:
+    with pytest.raises(
+        UnreachableError, match=r"no continuous motion exists with q2 = 0\.523599 rad"
+    ) as e:
         arm.retime(path, np.pi / 6)
     msg = str(e.value)
-    assert "every front branch is out of reach from t = 4.2" in msg and "inside the folded arm" in msg
+    assert (
+        "every front branch is out of reach from t = 4.2" in msg and "inside the folded arm" in msg
+    )
     assert "every back branch" in msg and "m outside" in msg and "q2 = 0 rad" in msg
 
 

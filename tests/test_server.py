@@ -21,8 +21,8 @@ import numpy as np
 import pytest
 import zmq
 
-from longarm.viz.server import LOOPBACK, MeshcatServer
 from longarm.errors import InputError
+from longarm.viz.server import LOOPBACK, MeshcatServer
 from longarm.viz.viewer import Viewer
 
 psutil = pytest.importorskip("psutil", reason="psutil reads the server's sockets")

@@ -6,8 +6,6 @@ import numpy as np
 import pytest
 
 from longarm import InputError, paper_waypoints
-from longarm.path.lspb import DEFAULT_BLEND_FRACTION, LSPBPath
-from longarm.geometry.rotations import quat_wxyz_to_matrix
 from longarm.dynamics.vibration import (
     PROFILES,
     deviation_metrics,
@@ -18,6 +16,8 @@ from longarm.dynamics.vibration import (
     run_comparison,
     write_plots,
 )
+from longarm.geometry.rotations import quat_wxyz_to_matrix
+from longarm.path.lspb import DEFAULT_BLEND_FRACTION, LSPBPath
 
 #: Central differences (h = 1 ms) of the analytic derivatives, away from the acceleration jumps:
 #: truncation h^2 |d3x/dt3| / 6 (measured up to 4e-9); the median ignores the samples at jumps.

@@ -17,16 +17,10 @@ from longarm.errors import (
     UnreachableError,
     WaypointError,
 )
-from longarm.ik.pieper import BRANCH_LABELS, IKFailure, IKResult, Singularity
-from longarm.ik.path_following import IKPathResult
 from longarm.geometry.se3 import pose_error
-from longarm.planning.arm import LongArm
-from longarm.robot.urdf import TOOL_FRAME, WRIST_FRAME
+from longarm.ik.path_following import IKPathResult
+from longarm.ik.pieper import BRANCH_LABELS, IKFailure, IKResult, Singularity
 from longarm.path.tool_path import BSplinePath, PathSamples
-from longarm.robot.data import DHRow, JointSpec, LinkBody, RobotData, load_robot_data
-from longarm.trajectory.joint_trajectory import JointTrajectory
-from longarm.trajectory.report import LimitViolation, SingularApproach, TrajectoryReport
-from longarm.robot.urdf import urdf_text, write_urdf
 from longarm.path.waypoints import (
     Waypoint,
     WaypointsFile,
@@ -34,6 +28,11 @@ from longarm.path.waypoints import (
     paper_waypoints,
     save_waypoints,
 )
+from longarm.planning.arm import LongArm
+from longarm.robot.data import DHRow, JointSpec, LinkBody, RobotData, load_robot_data
+from longarm.robot.urdf import TOOL_FRAME, WRIST_FRAME, urdf_text, write_urdf
+from longarm.trajectory.joint_trajectory import JointTrajectory
+from longarm.trajectory.report import LimitViolation, SingularApproach, TrajectoryReport
 
 __version__ = "0.1.0"
 

@@ -28,9 +28,9 @@ from typing import Any
 import numpy as np
 
 from longarm.geometry.se3 import pose_error
-from longarm.planning.arm import LongArm
 from longarm.path.tool_path import BSplinePath
 from longarm.path.waypoints import paper_waypoints
+from longarm.planning.arm import LongArm
 from longarm.trajectory.joint_trajectory import JointTrajectory
 
 __all__ = ["FREE_JOINTS", "longarm_job", "main", "rtb_accuracy", "rtb_job", "rtb_robot", "timed"]

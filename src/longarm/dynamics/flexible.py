@@ -42,8 +42,7 @@ import pinocchio as pin
 
 from longarm.errors import InputError, RobotDataError
 from longarm.planning.arm import LongArm
-from longarm.robot.urdf import TOOL_FRAME, WRIST_FRAME
-from longarm.robot.urdf import Primitive, link_primitives, mass_properties
+from longarm.robot.urdf import TOOL_FRAME, WRIST_FRAME, Primitive, link_primitives, mass_properties
 
 __all__ = [
     "BEAM_STIFFNESS_FACTOR",

@@ -40,8 +40,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from longarm.errors import InputError
 from longarm.dynamics.flexible import FlexibleArm
+from longarm.errors import InputError
 
 __all__ = [
     "CONTROLLERS",

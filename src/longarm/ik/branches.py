@@ -76,5 +76,3 @@ def branch_index(label: str) -> int:
             value=label,
             field="branch",
         ) from None
-
-

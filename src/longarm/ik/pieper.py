@@ -21,7 +21,6 @@ angle (q1 with A on the joint-1 axis, q5 with the wrist aligned) is taken from a
 
 from __future__ import annotations
 
-import enum
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -45,7 +44,7 @@ __all__ = [
     "wrap_angle",
 ]
 
-from longarm.ik.branches import (  # noqa: E402  (re-exported: the IK's public vocabulary)
+from longarm.ik.branches import (
     _SHOULDER_LOCK_M,
     _TINY,
     _TWO_PI,

@@ -150,4 +150,3 @@ def explain_unreachable(
     """The explanation when no shoulder family follows the whole path, else ``None``."""
     r = reachability(arm, solver, T_world_tool, t, q2)
     return None if r.followable else r.message()
-

@@ -16,13 +16,13 @@ import numpy as np
 
 __all__ = [
     "CHUNK",
+    "ChainChunk",
+    "SoAChain",
     "Vec3",
+    "chunk_frames",
     "cross",
     "jacobian_columns",
     "jacobian_dot_columns",
-    "ChainChunk",
-    "SoAChain",
-    "chunk_frames",
 ]
 
 #: Configurations per chunk (keeps the vectors in cache).
@@ -168,7 +168,10 @@ def _write_frame(block: np.ndarray, ch: ChainChunk, name: str) -> None:
 def jacobian_columns(z: list[Vec3], p: list[Vec3], pt: Vec3) -> list[tuple[Vec3, Vec3]]:
     """Per joint its Jacobian column ``(z_i x (pt - p_i), z_i)`` for the point ``pt``
     (LOCAL_WORLD_ALIGNED: linear part, angular part; world axes)."""
-    return [(cross(zi, [pt[0] - pi[0], pt[1] - pi[1], pt[2] - pi[2]]), zi) for zi, pi in zip(z, p, strict=True)]
+    return [
+        (cross(zi, [pt[0] - pi[0], pt[1] - pi[1], pt[2] - pi[2]]), zi)
+        for zi, pi in zip(z, p, strict=True)
+    ]
 
 
 def jacobian_dot_columns(

@@ -18,9 +18,9 @@ import pinocchio as pin
 
 from longarm._util.progress import Progress
 from longarm.geometry.se3 import pose_error
+from longarm.kinematics.dh import dh_chain
 from longarm.kinematics.model import ArmModel
 from longarm.robot.urdf import WRIST_FRAME
-from longarm.kinematics.dh import dh_chain
 
 __all__ = [
     "FKReport",

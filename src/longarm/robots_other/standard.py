@@ -23,10 +23,10 @@ import pinocchio as pin
 
 from longarm._util.checks import as_finite_array, as_transform
 from longarm.errors import InputError, UnreachableError
-from longarm.path.tool_path import BSplinePath, PathSamples
 from longarm.geometry.rotations import matrix_to_quat_wxyz, quat_wxyz_to_matrix
-from longarm.viz.viewer import RobotVisual
+from longarm.path.tool_path import BSplinePath, PathSamples
 from longarm.path.waypoints import Waypoint
+from longarm.viz.viewer import RobotVisual
 
 __all__ = [
     "ROBOTS",

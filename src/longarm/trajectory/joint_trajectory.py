@@ -129,7 +129,6 @@ def _sigma_min_search(
     return int(cand[k]), float(sig[k]), cand[sig < sigma_warn]
 
 
-
 @dataclass(frozen=True)
 class JointRates:
     """Joint positions and their first two time derivatives along sampled tool poses.
@@ -211,9 +210,7 @@ def take_samples(jr: JointRates, idx: np.ndarray) -> JointRates:
     )
     path = jr.path
     switches = tuple(
-        (int(np.searchsorted(idx, k)), a, b)
-        for k, a, b in path.switches
-        if idx[0] < k <= idx[-1]
+        (int(np.searchsorted(idx, k)), a, b) for k, a, b in path.switches if idx[0] < k <= idx[-1]
     )
     sub = IKPathResult(
         q=path.q[idx],
@@ -256,9 +253,7 @@ def _free_angle_rates(
         return
     J = rates.jacobian(FREE_JOINTS, rows)
     twist = np.concatenate([samples.velocity[rows], samples.angular_velocity[rows]], axis=1)
-    accel = np.concatenate(
-        [samples.acceleration[rows], samples.angular_acceleration[rows]], axis=1
-    )
+    accel = np.concatenate([samples.acceleration[rows], samples.angular_acceleration[rows]], axis=1)
     free_cols = np.array(FREE_JOINTS)
     for k, row in enumerate(rows):
         keep = [

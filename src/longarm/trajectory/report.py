@@ -51,7 +51,6 @@ POSITION_TOL = 1e-12
 SPIN_UP_FACTOR = 5.0
 
 
-
 @dataclass(frozen=True)
 class LimitViolation:
     """A joint rate beyond its limit.
@@ -360,8 +359,6 @@ def singular_approaches(
 def _angle_to_singular(theta: np.ndarray) -> np.ndarray:
     """Angle from theta to the nearest multiple of pi (where sin(theta) = 0) [rad]."""
     return np.arcsin(np.clip(np.abs(np.sin(theta)), 0.0, 1.0))
-
-
 
 
 def length_scale(robot: RobotData) -> float:

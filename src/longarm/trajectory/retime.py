@@ -162,7 +162,7 @@ def choose_start(
         UnreachableError: no shoulder family reaches the whole path (which, when and by how
             much, and the joint-2 angle that works).
     """
-    n = max(int(math.ceil(path.duration / SURVEY_DT)), 2)
+    n = max(math.ceil(path.duration / SURVEY_DT), 2)
     s = np.linspace(0.0, path.duration, n + 1)
     first = path.at(s[:1]).T_world_tool
     start = solver.solve(first, q2, residual=False, on_unreachable="nan")
@@ -278,4 +278,3 @@ def retime(
         report=report,
         path_time=s_out,
     )
-

@@ -171,7 +171,7 @@ class _Geometry:
 
 def _graded_ends(S: float, h_end: float, first: float = 1e-7, ratio: float = 1.25) -> np.ndarray:
     """Geometric points from ``first * S`` up to ``h_end`` at both ends."""
-    k = max(1, int(math.ceil(math.log(max(h_end / (first * S), 1.0 + 1e-9)) / math.log(ratio))))
+    k = max(1, math.ceil(math.log(max(h_end / (first * S), 1.0 + 1e-9)) / math.log(ratio)))
     g = first * S * ratio ** np.arange(k)
     g = g[g < h_end]
     return np.concatenate([g, S - g])
@@ -386,7 +386,7 @@ def retime_joint_path(
         rounds += 1
         x = greatest_profile(gs, d1, d2, vel * v_scale[:, None], acc * a_scale[:, None])
         bb = _Backbone(gs, x)
-        M = int(math.ceil((bb.T + tau_min) / dt - 1e-9))
+        M = math.ceil((bb.T + tau_min) / dt - 1e-9)
         T = M * dt
         tau = T - bb.T
         t = np.arange(M + 1) * dt

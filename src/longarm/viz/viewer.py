@@ -39,6 +39,11 @@ from pinocchio.visualize.meshcat_visualizer import applyScalingOnHomegeneousTran
 
 from longarm._util.checks import as_finite_array, as_transform
 from longarm._util.io import atomic_write_text
+from longarm.errors import InputError, MeshcatServerError
+from longarm.geometry.rotations import matrix_to_quat_wxyz, quat_wxyz_to_matrix, quat_wxyz_to_xyzw
+from longarm.kinematics.model import ArmModel
+from longarm.path.waypoints import Waypoint
+from longarm.robot.urdf import TOOL_FRAME
 from longarm.viz.server import (
     VIEW_DIRECTION,
     CommandRecorder,
@@ -47,11 +52,6 @@ from longarm.viz.server import (
     camera_fit,
     static_html,
 )
-from longarm.errors import InputError, MeshcatServerError
-from longarm.kinematics.model import ArmModel
-from longarm.robot.urdf import TOOL_FRAME
-from longarm.geometry.rotations import matrix_to_quat_wxyz, quat_wxyz_to_matrix, quat_wxyz_to_xyzw
-from longarm.path.waypoints import Waypoint
 
 __all__ = [
     "DEFAULT_FPS",
