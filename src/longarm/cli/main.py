@@ -201,6 +201,7 @@ def _planned(args: argparse.Namespace):
         orientation=args.orientation,
         degree=args.degree,
         fit_limits=args.fit_limits or None,
+        retime=getattr(args, "retime", False) or None,
     )
     from_file = f"q2 in {args.waypoints}" if args.waypoints is not None else "q2"
     with Progress("planning", 2, enabled=not args.quiet) as bar:
@@ -239,9 +240,17 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         f"Planned {source}: {len(waypoints)} waypoints, {s.duration:g} s at dt = {s.dt:g} s, degree {s.degree}, "
         f"{'through the targets' if s.through else 'approximating'}, orientation {s.orientation}, q2 = {s.q2:g} rad"
     )
+    rep = result.trajectory.report
     if result.time_scale_applied > 1.0:
+        held = "every joint limit" if rep.feasible else "every joint rate limit"
         print(
-            f"--fit-limits: duration stretched by x{result.time_scale_applied:.4g} to meet every joint limit"
+            f"--fit-limits: duration stretched by x{result.time_scale_applied:.4g} to meet {held}"
+            + ("" if rep.feasible else " (NOT every position limit: see below)")
+        )
+    if s.retime:
+        print(
+            f"--retime: the fastest timing of this path within every joint velocity, acceleration "
+            f"and jerk limit takes {rep.duration:.3f} s (the path's own timing: {s.duration:g} s)"
         )
     print(result.trajectory.report.format())
     n_fig = 0 if args.no_plots else 8
@@ -500,11 +509,19 @@ def _add_plan_options(p: argparse.ArgumentParser) -> None:
         help="B-spline degree, 2 to 7 (paper: 4)",
     )
     p.add_argument(
-        "--fit-limits", action="store_true", help="stretch the duration to meet every joint limit"
+        "--fit-limits",
+        action="store_true",
+        help="stretch the duration uniformly to meet every joint rate limit (velocity, "
+        "acceleration, jerk); the report says whether the position limits hold too",
+    )
+    p.add_argument(
+        "--retime",
+        action="store_true",
+        help="the time-optimal timing of the same path within every joint velocity, "
+        "acceleration and jerk limit, rest to rest (the tool stays on the path; CSV column s is "
+        "the original path's time)",
     )
 
-
-#: A typed joint-2 angle matches one of the robot's to this [rad] (0.523599 is pi/6).
 
 
 class _ClosedPipeSafe:

@@ -51,6 +51,8 @@ CSV_COLUMNS = (
     + [f"q{j}" for j in range(1, 8)]
     + [f"dq{j}" for j in range(1, 8)]
     + [f"ddq{j}" for j in range(1, 8)]
+    + ["s"]
+    + [f"dddq{j}" for j in range(1, 8)]
 )
 #: Relative margin added to the time-scaling factor of ``fit_limits``.
 FIT_MARGIN = 1e-6
@@ -71,6 +73,8 @@ _UNITS = {
     "q1..q7": "rad",
     "dq1..dq7": "rad/s",
     "ddq1..ddq7": "rad/s^2",
+    "s": "s (time of the original path at this sample; equal to t unless re-timed)",
+    "dddq1..dddq7": "rad/s^3",
 }
 
 
@@ -81,7 +85,9 @@ class PlanSettings:
     Attributes:
         duration: T_end [s]; dt: sampling step [s]; q2: joint-2 angle [rad];
         through, orientation, degree: the path options; fit_limits: stretch the duration by
-        the uniform time scaling that meets every joint limit.
+        the uniform time scaling that meets every joint rate limit; retime: the time-optimal
+        jerk-limited timing of the same path (:meth:`LongArm.retime`) instead of the path's
+        own timing.
     """
 
     duration: float | None = 12.0
@@ -91,6 +97,7 @@ class PlanSettings:
     orientation: str = "axis-angle"
     degree: int = 4
     fit_limits: bool = False
+    retime: bool = False
 
 
 @dataclass(frozen=True)
@@ -277,6 +284,12 @@ def plan(
         raise InputError(
             f"dt must be a positive time step [s], got {s.dt!r}", value=s.dt, field="dt"
         )
+    if s.retime and s.fit_limits:
+        raise InputError(
+            "retime and fit_limits are two timings of the same path: choose one",
+            value=(s.retime, s.fit_limits),
+            field="retime",
+        )
     _check_waypoints_reachable(arm, wps, s.q2)
     result = _plan_once(arm, wps, s)
     # the closed-form factor is exact for the continuous path; the margin keeps the peaks of the
@@ -298,6 +311,11 @@ def _plan_once(arm: LongArm, wps: tuple[Waypoint, ...], s: PlanSettings) -> Plan
     except InputError as exc:
         exc.duration = path.duration  # for a caller that rewords it (the CLI: "--dt")
         raise
+    if s.retime:
+        tr = arm.retime(path, s.q2, dt=s.dt)
+        return PlanResult(
+            trajectory=tr, path=path, waypoints=wps, settings=replace(s, duration=path.duration)
+        )
     samples = path.sample(dt=s.dt)
     try:
         tr = arm.joint_trajectory(samples, s.q2)
@@ -330,6 +348,8 @@ def _table(result: PlanResult) -> np.ndarray:
             tr.q,
             tr.dq,
             tr.ddq,
+            tr.path_time,
+            tr.dddq,
         ]
     )
 
@@ -347,12 +367,21 @@ def _arrays(result: PlanResult) -> dict[str, np.ndarray]:
         "q": tr.q,
         "dq": tr.dq,
         "ddq": tr.ddq,
+        "s": tr.path_time,
+        "dddq": tr.dddq,
     }
 
 
 def summary(result: PlanResult, files: list[Path] | None = None) -> dict[str, Any]:
-    """The JSON summary: settings, waypoints, the trajectory report, the files written."""
+    """The JSON summary: whether the plan is feasible, its duration and the limits it breaks
+    (top level), settings, waypoints, the trajectory report, the files written."""
+    rep = result.trajectory.report
     return {
+        "feasible": rep.feasible,
+        "duration_s": rep.duration,
+        "violations": [str(v) for v in rep.violations],
+        "advice": list(rep.advice()),
+        "retimed": result.settings.retime,
         "settings": asdict(result.settings),
         "time_scale_applied": result.time_scale_applied,
         "waypoints": [

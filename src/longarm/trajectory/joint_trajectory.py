@@ -320,6 +320,8 @@ def trajectory_report(
         velocity_limits=vel,
         acceleration_limits=acc,
         jerk_limits=jerk,
+        position_lower=data.q_lower,
+        position_upper=data.q_upper,
         violations=tuple(violations),
         time_scale=time_scale_factor(peak_dq, peak_ddq, peak_dddq, vel, acc, jerk),
         sigma_min=sigma_lowest,

@@ -144,6 +144,8 @@ class TrajectoryReport:
     velocity_limits: np.ndarray
     acceleration_limits: np.ndarray
     jerk_limits: np.ndarray
+    position_lower: np.ndarray
+    position_upper: np.ndarray
     violations: tuple[LimitViolation, ...]
     time_scale: float
     sigma_min: float
@@ -216,6 +218,8 @@ class TrajectoryReport:
             "  limits     [rad/s]  : " + " ".join(f"{x:8.3g}" for x in self.velocity_limits),
             "  peak |ddq| [rad/s^2]: " + " ".join(f"{x:8.3g}" for x in self.peak_ddq),
             "  limits     [rad/s^2]: " + " ".join(f"{x:8.3g}" for x in self.acceleration_limits),
+            "  peak |dddq|[rad/s^3]: " + " ".join(f"{x:8.3g}" for x in self.peak_dddq),
+            "  limits     [rad/s^3]: " + " ".join(f"{x:8.3g}" for x in self.jerk_limits),
             f"  smallest singular value of J: {self.sigma_min:.3g} at t = {self.t_sigma_min:.3f} s",
         ]
         lines += [

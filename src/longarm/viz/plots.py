@@ -46,10 +46,10 @@ def _new_figure(size=(8.0, 4.5)) -> Figure:
 
 def _mark_singular(ax, tr: JointTrajectory) -> None:
     rep = tr.report
-    if rep.near_singular_times is None:
+    if not rep.near_singular_windows:
         return
-    t0, t1 = rep.near_singular_times
-    ax.axvspan(t0, t1, color="tab:red", alpha=0.12, lw=0, label="near-singular J")
+    for k, (t0, t1) in enumerate(rep.near_singular_windows):
+        ax.axvspan(t0, t1, color="tab:red", alpha=0.12, lw=0, label=None if k else "near-singular J")
     wrist = next((s for s in rep.singularities if s.kind == "wrist"), None)
     note = f"sigma_min(J) = {rep.sigma_min:.2g} at t = {rep.t_sigma_min:.2f} s"
     if wrist is not None:
@@ -166,24 +166,66 @@ def _fig7(tr):
     return fig
 
 
-def _joint_fig(tr, y, ylabel, title):
+#: A joint plot switches to a symmetric-log scale when its peak exceeds this many times the
+#: largest limit drawn, so that one spiking joint does not flatten the others.
+SPIKE_FACTOR = 5.0
+
+
+def _joint_fig(tr, y, ylabel, title, lower=None, upper=None):
+    """Joint curves with their limits as dashed lines in the joint's colour (``lower``,
+    ``upper``: (7,) or None); a symmetric-log scale, linear within the limits, when a joint
+    spikes far past them."""
     fig = _time_series(tr, y, ylabel, title, labels=[f"q{j + 1}" for j in range(7)])
-    _mark_singular(fig.axes[0], tr)
+    ax = fig.axes[0]
+    _mark_singular(ax, tr)
+    if upper is not None:
+        lower = -np.asarray(upper) if lower is None else np.asarray(lower)
+        for j in range(y.shape[1]):
+            if j == 1 and np.all(y[:, j] == y[0, j]):
+                continue  # joint 2 is locked: its range is not the question
+            for bound in (lower[j], upper[j]):
+                ax.axhline(bound, color=_JOINT_COLOURS[j % 7], ls="--", lw=0.8, alpha=0.8)
+        ax.plot([], [], color="k", ls="--", lw=0.8, label="joint limits")
+        scale = float(np.max(np.abs(np.concatenate([lower, upper]))))
+        with np.errstate(invalid="ignore"):
+            peak = float(np.nanmax(np.abs(y))) if y.size else 0.0
+        if scale > 0 and peak > SPIKE_FACTOR * scale:
+            ax.set_yscale("symlog", linthresh=scale)
+            ax.set_ylabel(f"{ylabel} (symlog: linear within +-{scale:g})")
+        ax.legend(fontsize=8, ncol=4, loc="lower left")
     return fig
 
 
 def _fig8(tr):
+    lim = tr.report
     return _joint_fig(
-        tr, tr.q, "joint position [rad]", f"Fig. 8: joint positions (q2 locked at {tr.q2:.4g} rad)"
+        tr,
+        tr.q,
+        "joint position [rad]",
+        f"Fig. 8: joint positions (q2 locked at {tr.q2:.4g} rad)",
+        lim.position_lower,
+        lim.position_upper,
     )
 
 
 def _fig9(tr):
-    return _joint_fig(tr, tr.dq, "joint velocity [rad/s]", "Fig. 9: joint velocities")
+    return _joint_fig(
+        tr,
+        tr.dq,
+        "joint velocity [rad/s]",
+        "Fig. 9: joint velocities",
+        upper=tr.report.velocity_limits,
+    )
 
 
 def _fig10(tr):
-    return _joint_fig(tr, tr.ddq, "joint acceleration [rad/s^2]", "Fig. 10: joint accelerations")
+    return _joint_fig(
+        tr,
+        tr.ddq,
+        "joint acceleration [rad/s^2]",
+        "Fig. 10: joint accelerations",
+        upper=tr.report.acceleration_limits,
+    )
 
 
 #: File name -> figure builder, one per paper figure.
