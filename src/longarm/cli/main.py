@@ -210,7 +210,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 
 def _cmd_vibration(args: argparse.Namespace) -> int:
-    from longarm.dynamics.vibration import main as vibration_main
+    from longarm.cli.vibration import main as vibration_main
 
     return int(vibration_main(list(args.passthrough)))
 
@@ -421,7 +421,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``longarm`` console script. Returns the exit status."""
     parser = _parser()
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv[:1] == ["vibration"]:  # its own options, parsed by longarm.dynamics.vibration.main
+    if argv[:1] == ["vibration"]:  # its own options, parsed by longarm.cli.vibration.main
         args = argparse.Namespace(func=_cmd_vibration, passthrough=argv[1:])
     else:
         args = parser.parse_args(argv)

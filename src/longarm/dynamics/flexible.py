@@ -14,17 +14,21 @@ Where the numbers come from
 * Box sections: outer width and height and the wall thickness from the data file
   (``[links.linkN] width/height/wall``: 20, 16 and 12 mm plate for links 2, 3 and 4).
   Second moment of area of a hollow rectangle ``I = (b h^3 - (b - 2t)(h - 2t)^3) / 12``.
-* Spring ``k = 3 E I / (4 L)`` [N m/rad] (:data:`BEAM_STIFFNESS_FACTOR`): the rotational stiffness
-  that gives the mid-span hinge of a link of length L the same tip deflection as an
-  Euler-Bernoulli cantilever under an end force (``F L^3 / 3EI``); the end force is the dominant
-  load because each link carries the rest of the arm, heavier than itself. The test suite checks
-  the resulting first frequency against the Rayleigh estimate of a cantilever with a tip body.
-* Damping: modal, ratio ``zeta = 2 %`` on every mode at a reference configuration
-  (:data:`DEFAULT_DAMPING_RATIO`: 1-2 % is the value usually assumed for welded steel frames
-  with pinned joints; bare welded steel is lower, hydraulics add some). Less damping means
-  longer ringing after the stop; the settling times scale roughly with 1/zeta. The
-  damping matrix ``C = M Phi diag(2 zeta omega) Phi^T M`` is built once, with the actuated joints
-  clamped, and kept constant.
+* Spring ``k = c E I / L`` [N m/rad] per link and bending axis, ``c`` from the tip load the link
+  carries (the rest of the arm: a force and a moment), see :mod:`longarm.dynamics.beams`:
+  ``c = 3/4`` would match a tip force alone, ``c = 1`` a tip moment alone; the long arm's links
+  get about 0.90 (link 2), 0.90 (link 3) and 0.77 (link 4). The test suite checks each link's
+  first frequency against the exact frequency equation of a continuous cantilever carrying the
+  rest of the arm as a rigid tip body.
+* Damping: modal, ratio ``zeta = 2 %`` on every bending mode (:data:`DEFAULT_DAMPING_RATIO`:
+  1-2 % is the value usually assumed for welded steel frames with pinned joints; bare welded
+  steel is lower, hydraulics add some). The mode shapes and frequencies change with the
+  configuration, so the damping matrix does too: :meth:`FlexibleArm.damping_matrix` builds
+  ``C(q) = M Phi diag(2 zeta omega) Phi^T M`` from the modes at ``q`` (actuated joints clamped),
+  and the simulation rebuilds it along the reference (:mod:`longarm.dynamics.simulation`), so
+  the lowest modes are damped at ``zeta`` wherever the arm is, not only at one configuration.
+  Less damping means longer ringing after the stop; the settling times scale roughly with
+  1/zeta.
 
 Natural frequencies (:meth:`FlexibleArm.modes`) come from the model linearised about its static
 equilibrium under gravity with the seven actuated joints clamped: ``M_ee x'' + (K + dg_e/dq_e) x
@@ -40,28 +44,20 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from longarm.dynamics.beams import BeamSection, box_second_moments, tip_body
 from longarm.errors import InputError, RobotDataError
 from longarm.planning.arm import LongArm
-from longarm.robot.urdf import TOOL_FRAME, WRIST_FRAME
-from longarm.robot.urdf import Primitive, link_primitives, mass_properties
+from longarm.robot.urdf import TOOL_FRAME, WRIST_FRAME, Primitive, link_primitives, mass_properties
 
 __all__ = [
-    "BEAM_STIFFNESS_FACTOR",
     "DEFAULT_DAMPING_RATIO",
-    "E_STEEL",
     "FLEXIBLE_LINKS",
-    "BeamSection",
     "ElasticJoint",
     "Energy",
     "FlexibleArm",
     "Modes",
 ]
 
-#: [Pa] Young's modulus of structural steel (EN 1993-1-1 §3.2.6).
-E_STEEL = 210e9
-#: Mid-span spring ``k = BEAM_STIFFNESS_FACTOR * E I / L``: 3/4 matches a cantilever's end-force
-#: tip deflection (1 would match its end slope, 0.515 its first mode without a tip mass).
-BEAM_STIFFNESS_FACTOR = 0.75
 #: Modal damping ratio of every bending mode (welded steel structures: 1-2 %).
 DEFAULT_DAMPING_RATIO = 0.02
 #: The links given bending joints.
@@ -71,38 +67,6 @@ _BENDING = {"z": "in-plane", "y": "out-of-plane"}
 _STATIC_TOL = 1e-12  # [rad] Newton step at which the static deflection is converged
 _STATIC_MAX_ITER = 20
 _MASS_SPLIT_TOL = 1e-9  # relative: the two halves must add up to the rigid link
-
-
-@dataclass(frozen=True)
-class BeamSection:
-    """The box beam of one flexible link.
-
-    Attributes:
-        link: link name (``link2`` ..).
-        length: joint-to-joint length L [m] (the DH ``a``).
-        width, height: outer section sizes along the link's y and z axes [m].
-        wall: wall thickness [m].
-        I_z: second moment of area for bending in the plane of motion (about the link z) [m^4].
-        I_y: second moment of area for bending out of that plane (about the link y) [m^4].
-        beam_mass: the share of the link's mass in its beam primitive [kg].
-    """
-
-    link: str
-    length: float
-    width: float
-    height: float
-    wall: float
-    I_z: float
-    I_y: float
-    beam_mass: float
-
-    def second_moment(self, axis: str) -> float:
-        """``I`` [m^4] for bending about the link's ``"z"`` (in-plane) or ``"y"`` axis."""
-        return self.I_z if axis == "z" else self.I_y
-
-    def hinge_stiffness(self, axis: str, youngs_modulus: float = E_STEEL) -> float:
-        """The mid-span spring ``k = 3 E I / (4 L)`` [N m/rad]."""
-        return BEAM_STIFFNESS_FACTOR * youngs_modulus * self.second_moment(axis) / self.length
 
 
 @dataclass(frozen=True)
@@ -133,7 +97,8 @@ class Modes:
     Attributes:
         q: the flexible configuration (nq,) linearised about (static equilibrium) [rad].
         frequencies_hz: undamped natural frequencies (n_e,) [Hz].
-        damping_ratios: damping ratio of each mode with the model's damping (n_e,) [-].
+        damping_ratios: damping ratio of each mode with the model's damping at ``q``
+            (:meth:`FlexibleArm.damping_matrix`) (n_e,) [-].
         shapes: mass-normalised mode shapes, columns (n_e, n_e) [rad per sqrt(kg m^2)].
         labels: the elastic joint with the largest share of each mode's strain energy.
     """
@@ -157,14 +122,6 @@ class Energy:
     def total(self) -> float:
         """[J]"""
         return self.kinetic + self.gravity + self.elastic
-
-
-def _box_second_moments(width: float, height: float, wall: float) -> tuple[float, float]:
-    """``(I_z, I_y)`` [m^4] of a hollow rectangle, width along y, height along z."""
-    wi, hi = width - 2.0 * wall, height - 2.0 * wall
-    I_z = (height * width**3 - hi * wi**3) / 12.0
-    I_y = (width * height**3 - wi * hi**3) / 12.0
-    return I_z, I_y
 
 
 def _split_primitives(
@@ -224,10 +181,9 @@ class FlexibleArm:
         arm: the rigid arm (its robot data and Pinocchio model).
         links: the links to make flexible (box-section links only).
         out_of_plane: add the out-of-plane bending joint (about the link y) as well.
-        damping_ratio: modal damping ratio of every mode at ``damping_q`` [-], 0 for none.
+        damping_ratio: modal damping ratio of every bending mode [-], 0 for none; the damping
+            matrix depends on the configuration (:meth:`damping_matrix`).
         stiffness_scale: multiply every spring by this (1 for steel; large for a stiff check).
-        damping_q: actuated configuration (7,) [rad] where the modal damping is set; default
-            zeros (column up, link 4 horizontal).
 
     Attributes:
         arm: the rigid arm; ``rigid_model`` its Pinocchio model.
@@ -235,7 +191,7 @@ class FlexibleArm:
         sections: the :class:`BeamSection` of each flexible link.
         elastic: the :class:`ElasticJoint` s, in coordinate order.
         actuated_index: (7,) coordinates of joints 1-7 in ``q``; ``elastic_index``: (n_e,).
-        stiffness: (n_e,) [N m/rad]; ``damping``: (n_e, n_e) modal damping matrix [N m s/rad].
+        stiffness: (n_e,) [N m/rad].
         tool_frame_id, wrist_frame_id: frame indices of ``tool`` and ``wrist_centre``.
     """
 
@@ -247,7 +203,6 @@ class FlexibleArm:
         out_of_plane: bool = True,
         damping_ratio: float = DEFAULT_DAMPING_RATIO,
         stiffness_scale: float = 1.0,
-        damping_q: np.ndarray | None = None,
     ) -> None:
         if not isinstance(arm, LongArm):
             raise InputError(
@@ -281,10 +236,6 @@ class FlexibleArm:
         self._build(links)
         self.data = self.model.createData()
         self._rigid_data = self.rigid_model.createData()
-        q_ref = np.zeros(7) if damping_q is None else self._check_qa(damping_q, "damping_q")
-        self.damping = np.zeros((self.n_elastic, self.n_elastic))
-        if self.damping_ratio > 0 and self.n_elastic:
-            self.damping = self._modal_damping(q_ref)
 
     # ------------------------------------------------------------------ construction
     def _build(self, links: tuple[str, ...]) -> None:
@@ -333,7 +284,7 @@ class FlexibleArm:
                 )
             model.appendBodyToJoint(jid, I_in, pin.SE3.Identity())
             wall = body.wall
-            I_z, I_y = _box_second_moments(body.width, body.height, wall)
+            I_z, I_y = box_second_moments(body.width, body.height, wall)
             beam = next(p for p in prims if p.kind == "box")
             sections.append(
                 BeamSection(
@@ -345,6 +296,7 @@ class FlexibleArm:
                     I_z,
                     I_y,
                     body.mass * beam.volume / vol,
+                    tip_body(rigid, k),
                 )
             )
             hinge = pin.SE3(np.eye(3), np.array([x_cut, 0.0, 0.0]))
@@ -407,9 +359,10 @@ class FlexibleArm:
             q[self.elastic_index] = q_e
         return q
 
-    def elastic_torque(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Spring-damper torques on the bending joints (n_e,) [N m]: ``-K q_e - C v_e``."""
-        return -self.stiffness * q[self.elastic_index] - self.damping @ v[self.elastic_index]
+    def elastic_torque(self, q: np.ndarray, v: np.ndarray, damping: np.ndarray) -> np.ndarray:
+        """Spring-damper torques on the bending joints (n_e,) [N m]: ``-K q_e - C v_e`` with
+        ``C = damping`` (n_e, n_e) [N m s/rad] (:meth:`damping_matrix`)."""
+        return -self.stiffness * q[self.elastic_index] - damping @ v[self.elastic_index]
 
     # ------------------------------------------------------------------ kinematics
     def tool_position(self, q: np.ndarray) -> np.ndarray:
@@ -462,12 +415,33 @@ class FlexibleArm:
         w2, V = np.linalg.eigh(Li @ K @ Li.T)
         return w2, Li.T @ V
 
-    def _modal_damping(self, q_a: np.ndarray) -> np.ndarray:
-        q = self.configuration(q_a, self.static_deflection(q_a))
+    def damping_matrix(self, q_a: np.ndarray, q_e: np.ndarray | None = None) -> np.ndarray:
+        """The modal damping matrix (n_e, n_e) [N m s/rad] at actuated angles ``q_a`` (7,) [rad]:
+        ``C = M Phi diag(2 zeta omega) Phi^T M`` from the clamped modes about the static
+        equilibrium there (``q_e``, the static deflection (n_e,) [rad], if already known), so
+        every bending mode at ``q_a`` has the damping ratio ``zeta``. Zeros without damping."""
+        n = self.n_elastic
+        if self.damping_ratio == 0.0 or n == 0:
+            return np.zeros((n, n))
+        q_a = self._check_qa(q_a)
+        q = self.configuration(q_a, self.static_deflection(q_a) if q_e is None else q_e)
         M, K = self._linearised(q)
         w2, Phi = self._undamped(M, K)
         MPhi = M @ Phi
         return MPhi @ np.diag(2.0 * self.damping_ratio * np.sqrt(np.maximum(w2, 0.0))) @ MPhi.T
+
+    def damping_ratios(self, q: np.ndarray, damping: np.ndarray) -> np.ndarray:
+        """Damping ratios (n_e,) [-] of the clamped modes about the flexible ``q`` (nq,) with the
+        damping matrix ``damping`` (n_e, n_e), lowest frequency first: ``-Re(lambda) / |lambda|``
+        of the eigenvalues of the linearised ``M x'' + C x' + K x = 0``."""
+        M, K = self._linearised(np.asarray(q, dtype=float))
+        n = self.n_elastic
+        Mi = np.linalg.inv(M)
+        A = np.block([[np.zeros((n, n)), np.eye(n)], [-Mi @ K, -Mi @ damping]])
+        lam = np.linalg.eigvals(A)
+        lam = lam[lam.imag >= 0]
+        lam = lam[np.argsort(np.abs(lam))][:n]
+        return -lam.real / np.abs(lam)
 
     def modes(self, q_a: np.ndarray) -> Modes:
         """Bending modes about the static equilibrium at actuated angles ``q_a`` (7,) [rad]."""
@@ -481,13 +455,7 @@ class FlexibleArm:
                 value=q_a,
                 field="q_a",
             )
-        n = self.n_elastic
-        Mi = np.linalg.inv(M)
-        A = np.block([[np.zeros((n, n)), np.eye(n)], [-Mi @ K, -Mi @ self.damping]])
-        lam = np.linalg.eigvals(A)
-        lam = lam[lam.imag >= 0]
-        lam = lam[np.argsort(np.abs(lam))][:n]
-        zeta = -lam.real / np.abs(lam)
+        zeta = self.damping_ratios(q, self.damping_matrix(q_a, q[self.elastic_index]))
         strain = self.stiffness[:, None] * Phi**2
         labels = tuple(self.elastic[int(i)].name for i in np.argmax(strain, axis=0))
         return Modes(q, np.sqrt(w2) / (2 * np.pi), zeta, Phi, labels)

@@ -26,7 +26,11 @@ Two controllers (:data:`CONTROLLERS`):
   joints respond to the imposed motion. The vibration is then the trajectory's alone, whatever
   the controller.
 
-The bending joints are passive: their torque is the spring-damper ``-K q_e - C dq_e``. The
+The bending joints are passive: their torque is the spring-damper ``-K q_e - C(t) dq_e``, with
+the modal damping matrix ``C`` of the reference's configuration (:meth:`FlexibleArm.damping_matrix`
+at the static equilibrium on the reference, rebuilt every :data:`SAG_STEP` and interpolated
+between: the modes change as the arm moves, and a matrix built at one configuration damps the
+lowest modes elsewhere at anything from 1.3 to 5.8 % instead of the stated 2 %). The
 plant is integrated with classical RK4 at ``dt / substeps`` (four ``pin.aba`` calls per step);
 with no control and no damping it conserves the mechanical energy to the tolerance stated in
 ``tests/test_flexible.py``.
@@ -34,14 +38,15 @@ with no control and no damping it conserves the mechanical energy to the toleran
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from longarm.errors import InputError
 from longarm.dynamics.flexible import FlexibleArm
+from longarm.errors import InputError
+from longarm.trajectory.joint_trajectory import JointTrajectory
 
 __all__ = [
     "CONTROLLERS",
@@ -51,9 +56,12 @@ __all__ = [
     "KD_CAP",
     "SAG_STEP",
     "Gains",
+    "JointReference",
+    "ReferenceTrack",
     "Simulation",
     "drive_inertia",
     "pd_gains",
+    "reference_track",
     "simulate",
     "simulate_free",
 ]
@@ -69,8 +77,98 @@ DEFAULT_PD_DAMPING = 0.7
 KD_CAP = 0.5
 #: The joint controllers of :func:`simulate`.
 CONTROLLERS = ("pd", "ideal")
-#: [s] the static deflection of the reference is solved this often and interpolated between.
+#: [s] the static deflection and the damping matrix of the reference are computed this often
+#: and interpolated between.
 SAG_STEP = 0.01
+
+
+@dataclass(frozen=True, eq=False)
+class JointReference:
+    """The joint trajectory the drives follow, validated on construction.
+
+    Attributes:
+        t: (N,) increasing, finite times [s], N >= 2.
+        q: (N, 7) [rad]; dq: (N, 7) [rad/s]; ddq: (N, 7) [rad/s^2]; all finite.
+
+    Raises:
+        InputError: naming the field, its shape or the first bad value, and what was expected.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.t, dtype=float)
+        if t.ndim != 1 or t.shape[0] < 2:
+            raise InputError(
+                f"t must be (N,) times [s] with N >= 2, got shape {t.shape}", value=t, field="t"
+            )
+        bad = np.flatnonzero(~np.isfinite(t))
+        if bad.size:
+            raise InputError(
+                f"t must be finite, got {t[bad[0]]!r} at sample {bad[0]}", value=t, field="t"
+            )
+        step = np.flatnonzero(np.diff(t) <= 0)
+        if step.size:
+            k = int(step[0])
+            raise InputError(
+                f"t must be increasing, got t[{k}] = {t[k]!r} s then t[{k + 1}] = {t[k + 1]!r} s",
+                value=t,
+                field="t",
+            )
+        object.__setattr__(self, "t", t)
+        for name in ("q", "dq", "ddq"):
+            a = np.asarray(getattr(self, name), dtype=float)
+            if a.shape != (t.shape[0], 7):
+                raise InputError(
+                    f"{name} must have shape ({t.shape[0]}, 7) (one row per time), got {a.shape}",
+                    value=a,
+                    field=name,
+                )
+            bad = np.argwhere(~np.isfinite(a))
+            if bad.size:
+                i, j = bad[0]
+                raise InputError(
+                    f"{name} must be finite, got {a[i, j]!r} at sample {i}, joint {j + 1}",
+                    value=a,
+                    field=name,
+                )
+            object.__setattr__(self, name, a)
+
+    @classmethod
+    def of(cls, trajectory: JointTrajectory | JointReference) -> JointReference:
+        """The reference of a :class:`~longarm.trajectory.joint_trajectory.JointTrajectory` (its
+        ``t, q, dq, ddq``), or ``trajectory`` itself if it already is one."""
+        if isinstance(trajectory, JointReference):
+            return trajectory
+        if isinstance(trajectory, JointTrajectory):
+            return cls(trajectory.t, trajectory.q, trajectory.dq, trajectory.ddq)
+        raise InputError(
+            "trajectory must be a JointTrajectory (LongArm.joint_trajectory, LongArm.retime) or a "
+            f"JointReference, got {type(trajectory).__name__}",
+            value=trajectory,
+            field="trajectory",
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class ReferenceTrack:
+    """What the flexible arm needs along a reference, on the control grid.
+
+    Attributes:
+        q_e: (K, n_e) static deflection under gravity [rad].
+        dg: (K, 7) gravity torque of the sagged arm minus the rigid one [N m].
+        damping: (K, n_e, n_e) modal damping matrix at the static equilibrium [N m s/rad].
+        solved: (M,) indices of the samples where these are set (every :data:`SAG_STEP` up to
+            the stop, and the last); linear interpolation between.
+    """
+
+    q_e: np.ndarray
+    dg: np.ndarray
+    damping: np.ndarray
+    solved: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -147,34 +245,20 @@ class Simulation:
         return np.linalg.norm(self.p_tcp - self.p_tcp_rigid, axis=1)
 
 
-def _reference(traj: Any, dt: float, settle: float) -> tuple[np.ndarray, ...]:
+def _reference(ref: JointReference, dt: float, settle: float) -> tuple[np.ndarray, ...]:
     """The reference on the control grid: ``(t (K,), q, dq, ddq (K, 7), t_stop)``, held at rest
     after its end."""
-    try:
-        t = np.asarray(traj.t, dtype=float)
-        arrays = [np.asarray(getattr(traj, k), dtype=float) for k in ("q", "dq", "ddq")]
-    except AttributeError as exc:
-        raise InputError(
-            f"trajectory must have t, q, dq, ddq arrays: {exc}", value=traj, field="trajectory"
-        ) from None
-    n = t.shape[0]
-    if t.ndim != 1 or n < 2 or np.any(np.diff(t) <= 0) or not np.all(np.isfinite(t)):
-        raise InputError("trajectory.t must be (N,) increasing times [s]", value=t, field="t")
-    for name, a in zip(("q", "dq", "ddq"), arrays, strict=True):
-        if a.shape != (n, 7) or not np.all(np.isfinite(a)):
-            raise InputError(
-                f"trajectory.{name} must be finite (N, 7), got shape {a.shape}",
-                value=a,
-                field=name,
-            )
-    if not (np.isfinite(settle) and settle >= 0):
+    if isinstance(settle, bool) or not (
+        isinstance(settle, int | float | np.number) and np.isfinite(settle) and settle >= 0
+    ):
         raise InputError(f"settle must be >= 0 [s], got {settle!r}", value=settle, field="settle")
+    t = ref.t
     t0, t_stop = float(t[0]), float(t[-1])
     k = int(np.floor((t_stop - t0 + settle) / dt + 1e-9))
     ts = t0 + dt * np.arange(k + 1)
     moving = ts <= t_stop + 1e-12
     out = []
-    for j, a in enumerate(arrays):
+    for j, a in enumerate((ref.q, ref.dq, ref.ddq)):
         r = np.empty((ts.size, 7))
         for i in range(7):
             r[moving, i] = np.interp(ts[moving], t, a[:, i])
@@ -183,31 +267,40 @@ def _reference(traj: Any, dt: float, settle: float) -> tuple[np.ndarray, ...]:
     return ts, *out, t_stop
 
 
-def _static_track(
-    flex: FlexibleArm, ts: np.ndarray, q_ref: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Static deflection (K, n_e) [rad] and gravity-torque correction (K, 7) [N m] along the
-    reference, solved every :data:`SAG_STEP` and interpolated linearly between."""
-    stride = max(1, round(SAG_STEP / (ts[1] - ts[0])))
-    idx = np.unique(np.r_[np.arange(0, ts.size, stride), ts.size - 1])
-    qe = np.empty((idx.size, flex.n_elastic))
+def reference_track(flex: FlexibleArm, ts: np.ndarray, q_ref: np.ndarray) -> ReferenceTrack:
+    """Static deflection, gravity-torque correction and modal damping matrix along the reference
+    ``q_ref`` (K, 7) [rad] at times ``ts`` (K,) [s], solved every :data:`SAG_STEP` and
+    interpolated linearly between (:class:`ReferenceTrack`)."""
+    ts = np.asarray(ts, dtype=float)
+    stride = max(1, round(SAG_STEP / (ts[1] - ts[0]))) if ts.size > 1 else 1
+    # the reference held at its end (the settling window): one solve covers the whole hold
+    moving = np.flatnonzero(np.any(q_ref != q_ref[-1], axis=1))
+    first_held = int(moving[-1]) + 1 if moving.size else 0
+    idx = np.unique(np.r_[np.arange(0, first_held, stride), first_held, ts.size - 1])
+    n_e = flex.n_elastic
+    qe = np.empty((idx.size, n_e))
     dg = np.empty((idx.size, 7))
+    C = np.empty((idx.size, n_e * n_e))
     prev = None
     rdata = flex.rigid_model.createData()
     for j, i in enumerate(idx):
+        if i > first_held:
+            qe[j], dg[j], C[j] = qe[j - 1], dg[j - 1], C[j - 1]
+            continue
         prev = qe[j] = flex.static_deflection(q_ref[i], prev)
         g_flex = pin.computeGeneralizedGravity(
             flex.model, flex.data, flex.configuration(q_ref[i], prev)
         )
         g_rigid = pin.computeGeneralizedGravity(flex.rigid_model, rdata, q_ref[i])
         dg[j] = g_flex[flex.actuated_index] - g_rigid
+        C[j] = flex.damping_matrix(q_ref[i], prev).ravel()
     out = []
-    for arr in (qe, dg):
+    for arr in (qe, dg, C):
         full = np.empty((ts.size, arr.shape[1]))
         for c in range(arr.shape[1]):
             full[:, c] = np.interp(ts, ts[idx], arr[:, c])
         out.append(full)
-    return out[0], out[1]
+    return ReferenceTrack(out[0], out[1], out[2].reshape(ts.size, n_e, n_e), idx)
 
 
 def _check_step(dt: float, substeps: int) -> None:
@@ -219,7 +312,9 @@ def _check_step(dt: float, substeps: int) -> None:
         )
 
 
-def _rk4(acc: Any, q: np.ndarray, v: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+def _rk4(
+    acc: Acceleration, q: np.ndarray, v: np.ndarray, h: float
+) -> tuple[np.ndarray, np.ndarray]:
     """One classical RK4 step of ``q' = v, v' = acc(stage, q, v)`` of length ``h`` [s]; ``stage``
     is 0 (start), 1 (middle) or 2 (end) of the step."""
     a1 = acc(0, q, v)
@@ -234,10 +329,15 @@ def _rk4(acc: Any, q: np.ndarray, v: np.ndarray, h: float) -> tuple[np.ndarray, 
     )
 
 
-def _forward(flex: FlexibleArm, tau: np.ndarray) -> Any:
-    """``acc(stage, q, v)`` of the arm under actuated torques held in ``tau[actuated]``."""
+Acceleration = Callable[[int, np.ndarray, np.ndarray], np.ndarray]
+
+
+def _forward(flex: FlexibleArm, tau: np.ndarray, C: np.ndarray) -> Acceleration:
+    """``acc(stage, q, v)`` of the arm under actuated torques held in ``tau[actuated]`` and the
+    bending joints' damping matrix held in ``C`` (n_e, n_e), both updated in place by the
+    caller."""
     model, data = flex.model, flex.data
-    e_idx, K, C = flex.elastic_index, flex.stiffness, flex.damping
+    e_idx, K = flex.elastic_index, flex.stiffness
 
     def acc(_stage: int, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         tau[e_idx] = -K * q[e_idx] - C @ v[e_idx]
@@ -246,11 +346,12 @@ def _forward(flex: FlexibleArm, tau: np.ndarray) -> Any:
     return acc
 
 
-def _prescribed(flex: FlexibleArm, ddq_a: list[np.ndarray]) -> Any:
+def _prescribed(flex: FlexibleArm, ddq_a: list[np.ndarray], C: np.ndarray) -> Acceleration:
     """``acc(stage, q, v)`` with the actuated accelerations prescribed (``ddq_a[stage]``) and the
-    bending joints free: ``ddq_e = M_ee^-1 (tau_e - b_e - M_ea ddq_a)``."""
+    bending joints free: ``ddq_e = M_ee^-1 (tau_e - b_e - M_ea ddq_a)``; damping matrix held in
+    ``C`` (n_e, n_e), updated in place by the caller."""
     model, data = flex.model, flex.data
-    a_idx, e_idx, K, C = flex.actuated_index, flex.elastic_index, flex.stiffness, flex.damping
+    a_idx, e_idx, K = flex.actuated_index, flex.elastic_index, flex.stiffness
     a = np.zeros(model.nv)
     ee = np.ix_(e_idx, e_idx)
 
@@ -306,7 +407,7 @@ def pd_gains(
 
 def simulate(
     flex: FlexibleArm,
-    trajectory: Any,
+    trajectory: JointTrajectory | JointReference,
     *,
     settle: float = 8.0,
     dt: float = DEFAULT_DT,
@@ -318,9 +419,9 @@ def simulate(
 
     Args:
         flex: the flexible arm.
-        trajectory: any object with ``t`` (N,) [s] and ``q``, ``dq``, ``ddq`` (N, 7) [rad,
-            rad/s, rad/s^2] (:func:`longarm.dynamics.vibration.joint_reference`, or the trajectory
-            module's joint trajectory); interpolated linearly onto the control grid.
+        trajectory: a :class:`~longarm.trajectory.joint_trajectory.JointTrajectory`
+            (``LongArm.joint_trajectory``, ``LongArm.retime``) or a :class:`JointReference`;
+            its ``t, q, dq, ddq`` are interpolated linearly onto the control grid.
         settle: time simulated after the end of the motion [s].
         dt: control and integrator step [s] (at most 1 ms).
         substeps: RK4 steps per control step (for very stiff models).
@@ -328,12 +429,22 @@ def simulate(
         gains: PD gains (default :class:`Gains`).
 
     The arm starts at rest at the static equilibrium of the trajectory's first configuration.
+
+    Raises:
+        InputError: a trajectory of another type or with bad arrays (:class:`JointReference`),
+            a bad step, controller or settling time.
     """
     _check_step(dt, substeps)
     _check_controller(controller)
+    ref = JointReference.of(trajectory)
     gains = gains or Gains()
-    ts, q_ref, dq_ref, ddq_ref, t_stop = _reference(trajectory, float(dt), float(settle))
-    qe_static, dg = _static_track(flex, ts, q_ref)
+    ts, q_ref, dq_ref, ddq_ref, t_stop = _reference(ref, float(dt), settle)
+    track = reference_track(flex, ts, q_ref)
+    qe_static = track.q_e
+    # the damping matrix held over [t_k, t_k+1]: that of the middle of the step
+    C_steps = track.damping.copy()
+    C_steps[:-1] = 0.5 * (C_steps[:-1] + C_steps[1:])
+    C = np.zeros((flex.n_elastic, flex.n_elastic))
     a_idx, e_idx = flex.actuated_index, flex.elastic_index
     n, nq = ts.size, flex.nq
     Q, V, TAU = np.empty((n, nq)), np.empty((n, nq)), np.empty((n, 7))
@@ -342,7 +453,7 @@ def simulate(
     h = float(dt) / substeps
     if controller == "pd":
         rigid, rdata = flex.rigid_model, flex.rigid_model.createData()
-        tau_ff = dg + np.array(
+        tau_ff = track.dg + np.array(
             [pin.rnea(rigid, rdata, *x) for x in zip(q_ref, dq_ref, ddq_ref, strict=True)]
         )
         # held over [t_k, t_k+1]: the torque of the middle of the step (a zero-order hold of
@@ -350,23 +461,26 @@ def simulate(
         tau_ff[:-1] = 0.5 * (tau_ff[:-1] + tau_ff[1:])
         kp, kd = pd_gains(flex, q, gains, float(dt))
         tau = np.zeros(nq)
-        acc = _forward(flex, tau)
+        acc = _forward(flex, tau, C)
         for k in range(n):
             Q[k], V[k] = q, v
             TAU[k] = tau_ff[k] + kp * (q_ref[k] - q[a_idx]) + kd * (dq_ref[k] - v[a_idx])
             tau[a_idx] = TAU[k]
+            C[:] = C_steps[k]
             if k + 1 < n:
                 for _ in range(substeps):
                     q, v = _rk4(acc, q, v, h)
     else:
         stages = [ddq_ref[0]] * 3
-        acc = _prescribed(flex, stages)
+        acc = _prescribed(flex, stages, C)
         full = np.zeros(nq)
         for k in range(n):
             Q[k], V[k] = q, v
             stages[0] = ddq_ref[k]
+            C[:] = track.damping[k]
             full[:] = acc(0, q, v)
             TAU[k] = pin.rnea(flex.model, flex.data, q, v, full)[a_idx]
+            C[:] = C_steps[k]
             if k + 1 < n:
                 d = ddq_ref[k + 1] - ddq_ref[k]
                 for j in range(substeps):
@@ -409,6 +523,7 @@ def simulate_free(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The uncontrolled arm (zero actuated torque) from ``(q0, v0)`` (nq,) for ``duration`` [s].
 
+    The damping matrix is rebuilt every :data:`SAG_STEP` at the arm's current actuated angles.
     Returns ``(t (K,), q (K, nq), v (K, nq))``. With ``damping_ratio=0`` its mechanical energy
     (:meth:`FlexibleArm.energy`) is conserved up to the integration error.
     """
@@ -416,13 +531,27 @@ def simulate_free(
     q = np.array(q0, dtype=float)
     v = np.array(v0, dtype=float)
     if q.shape != (flex.nq,) or v.shape != (flex.nq,):
-        raise InputError(f"q0 and v0 must have shape ({flex.nq},)", value=(q0, v0), field="q0")
+        raise InputError(
+            f"q0 and v0 must have shape ({flex.nq},), got {q.shape} and {v.shape}",
+            value=(q0, v0),
+            field="q0",
+        )
+    if not (
+        isinstance(duration, int | float | np.number) and np.isfinite(duration) and duration >= 0
+    ):
+        raise InputError(
+            f"duration must be >= 0 [s], got {duration!r}", value=duration, field="duration"
+        )
     n = int(np.floor(duration / dt + 1e-9)) + 1
     Q, V = np.empty((n, flex.nq)), np.empty((n, flex.nq))
-    acc = _forward(flex, np.zeros(flex.nq))
+    C = np.zeros((flex.n_elastic, flex.n_elastic))
+    acc = _forward(flex, np.zeros(flex.nq), C)
     h = float(dt) / substeps
+    stride = max(1, round(SAG_STEP / dt))
     for k in range(n):
         Q[k], V[k] = q, v
+        if flex.damping_ratio > 0 and k % stride == 0:
+            C[:] = flex.damping_matrix(q[flex.actuated_index])
         if k + 1 < n:
             for _ in range(substeps):
                 q, v = _rk4(acc, q, v, h)
