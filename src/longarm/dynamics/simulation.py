@@ -108,13 +108,13 @@ class JointReference:
         bad = np.flatnonzero(~np.isfinite(t))
         if bad.size:
             raise InputError(
-                f"t must be finite, got {t[bad[0]]!r} at sample {bad[0]}", value=t, field="t"
+                f"t must be finite, got {float(t[bad[0]])!r} at sample {bad[0]}", value=t, field="t"
             )
         step = np.flatnonzero(np.diff(t) <= 0)
         if step.size:
             k = int(step[0])
             raise InputError(
-                f"t must be increasing, got t[{k}] = {t[k]!r} s then t[{k + 1}] = {t[k + 1]!r} s",
+                f"t must be increasing, got t[{k}] = {float(t[k])!r} s then t[{k + 1}] = {float(t[k + 1])!r} s",
                 value=t,
                 field="t",
             )
@@ -131,7 +131,7 @@ class JointReference:
             if bad.size:
                 i, j = bad[0]
                 raise InputError(
-                    f"{name} must be finite, got {a[i, j]!r} at sample {i}, joint {j + 1}",
+                    f"{name} must be finite, got {float(a[i, j])!r} at sample {i}, joint {j + 1}",
                     value=a,
                     field=name,
                 )
