@@ -215,7 +215,7 @@ def test_modal_damping_is_the_stated_ratio_along_the_path(arm, flex):
         np.testing.assert_allclose(zeta, DEFAULT_DAMPING_RATIO, atol=DAMPING_TOL)
         off = flex.damping_ratios(q, at_zero)[:LOW_MODES] - DEFAULT_DAMPING_RATIO
         worst_at_zero = max(worst_at_zero, float(np.abs(off).max()))
-    assert worst_at_zero > 5 * DAMPING_TOL  # the old constant matrix: 1.3-5.8 % on this path
+    assert worst_at_zero > 5 * DAMPING_TOL  # built at q = 0: 1.6-3.3 % here
 
 
 def test_static_deflection_is_an_equilibrium(flex):

@@ -171,6 +171,10 @@ def test_time_optimal_row_is_built_from_retime(arm):
     if not has_retime(arm):
         with pytest.raises(InputError, match="no retime"):
             time_optimal(arm)
+    table = run_comparison(fake, profiles=(), settle=0.3)
+    assert table.time_optimal is not None and table.notes == ()
+    assert table.rows == (table.time_optimal,)
+    assert "time-optimal: the quartic path re-timed" in format_table(table)
 
 
 def test_time_optimal_row_with_the_real_retime(arm):

@@ -29,8 +29,9 @@ Two controllers (:data:`CONTROLLERS`):
 The bending joints are passive: their torque is the spring-damper ``-K q_e - C(t) dq_e``, with
 the modal damping matrix ``C`` of the reference's configuration (:meth:`FlexibleArm.damping_matrix`
 at the static equilibrium on the reference, rebuilt every :data:`SAG_STEP` and interpolated
-between: the modes change as the arm moves, and a matrix built at one configuration damps the
-lowest modes elsewhere at anything from 1.3 to 5.8 % instead of the stated 2 %). The
+between: the modes change as the arm moves, and a matrix built once at ``q = 0`` damps the
+modes along the paper's path at 1.6-5.6 %, the four lowest at 1.6-3.3 %, instead of the stated
+2 %). The
 plant is integrated with classical RK4 at ``dt / substeps`` (four ``pin.aba`` calls per step);
 with no control and no damping it conserves the mechanical energy to the tolerance stated in
 ``tests/test_flexible.py``.
@@ -114,7 +115,8 @@ class JointReference:
         if step.size:
             k = int(step[0])
             raise InputError(
-                f"t must be increasing, got t[{k}] = {float(t[k])!r} s then t[{k + 1}] = {float(t[k + 1])!r} s",
+                f"t must be increasing, got t[{k}] = {float(t[k])!r} s then "
+                f"t[{k + 1}] = {float(t[k + 1])!r} s",
                 value=t,
                 field="t",
             )
