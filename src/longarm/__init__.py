@@ -13,7 +13,6 @@ from longarm.errors import (
     LongArmError,
     PathContinuityError,
     RobotDataError,
-    SingularityError,
     UnreachableError,
     WaypointError,
 )
@@ -59,7 +58,6 @@ __all__ = [
     "RobotDataError",
     "SingularApproach",
     "Singularity",
-    "SingularityError",
     "TrajectoryReport",
     "UnreachableError",
     "Waypoint",

@@ -21,7 +21,6 @@ __all__ = [
     "OutputError",
     "PathContinuityError",
     "RobotDataError",
-    "SingularityError",
     "UnreachableError",
     "WaypointError",
 ]
@@ -105,10 +104,6 @@ class PathContinuityError(LongArmError, RuntimeError):
         self.sample = sample
         self.joint = joint
         self.step = step
-
-
-class SingularityError(LongArmError, ValueError):
-    """The Jacobian is singular (or too ill-conditioned) where it must be inverted."""
 
 
 class MeshcatServerError(LongArmError, RuntimeError):

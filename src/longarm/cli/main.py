@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from longarm.cli import inputs
+from longarm.cli.streams import ClosedPipeSafe
 from longarm.errors import InputError, LongArmError, OutputError
 
 if TYPE_CHECKING:
@@ -293,7 +293,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 
 def _cmd_vibration(args: argparse.Namespace) -> int:
-    from longarm.dynamics.vibration import main as vibration_main
+    from longarm.cli.vibration import main as vibration_main
 
     return int(vibration_main(list(args.passthrough)))
 
@@ -523,45 +523,6 @@ def _add_plan_options(p: argparse.ArgumentParser) -> None:
     )
 
 
-
-class _ClosedPipeSafe:
-    """Standard output that survives its reader leaving (``longarm plan | head -1``): on the
-    first broken pipe, output goes to /dev/null and the command carries on."""
-
-    def __init__(self, stream) -> None:
-        self._stream = stream
-        self.closed_pipe = False
-
-    def _drop(self) -> None:
-        self.closed_pipe = True
-        try:
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, self._stream.fileno())
-            os.close(devnull)
-        except (OSError, ValueError, AttributeError):
-            pass
-
-    def write(self, text: str) -> int:
-        if self.closed_pipe:
-            return len(text)
-        try:
-            return self._stream.write(text)
-        except BrokenPipeError:
-            self._drop()
-            return len(text)
-
-    def flush(self) -> None:
-        if self.closed_pipe:
-            return
-        try:
-            self._stream.flush()
-        except BrokenPipeError:
-            self._drop()
-
-    def __getattr__(self, name: str):
-        return getattr(self._stream, name)
-
-
 def _os_error_line(exc: OSError) -> str:
     where = exc.filename if exc.filename is not None else None
     reason = exc.strerror or str(exc) or type(exc).__name__
@@ -572,13 +533,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``longarm`` console script. Returns the exit status."""
     parser = _parser()
     argv = inputs.negative_angles(list(sys.argv[1:] if argv is None else argv))
-    if argv[:1] == ["vibration"]:  # its own options, parsed by longarm.dynamics.vibration.main
+    if argv[:1] == ["vibration"]:  # its own options, parsed by longarm.cli.vibration.main
         args = argparse.Namespace(func=_cmd_vibration, passthrough=argv[1:])
     else:
         args = parser.parse_args(argv)
     stdout = sys.stdout
-    if not isinstance(stdout, _ClosedPipeSafe):
-        sys.stdout = _ClosedPipeSafe(stdout)
+    if not isinstance(stdout, ClosedPipeSafe):
+        sys.stdout = ClosedPipeSafe(stdout)
     try:
         return int(args.func(args))
     except (LongArmError, OutputError) as exc:
@@ -594,7 +555,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"longarm: error: {_os_error_line(exc)}", file=sys.stderr)
         return 2
     finally:
-        if isinstance(sys.stdout, _ClosedPipeSafe):
+        if isinstance(sys.stdout, ClosedPipeSafe):
             sys.stdout.flush()
         sys.stdout = stdout
 

@@ -1,5 +1,5 @@
 """Linear segments with parabolic blends (LSPB): the classic C1 tool path, the baseline of the
-vibration study (:mod:`longarm.dynamics.vibration`).
+vibration study (:mod:`longarm.dynamics.study`).
 
 The tool moves along straight segments between the waypoints at constant speed and blends from
 one segment's velocity to the next at constant acceleration over ``blend`` seconds centred on each

@@ -49,7 +49,9 @@ def _mark_singular(ax, tr: JointTrajectory) -> None:
     if not rep.near_singular_windows:
         return
     for k, (t0, t1) in enumerate(rep.near_singular_windows):
-        ax.axvspan(t0, t1, color="tab:red", alpha=0.12, lw=0, label=None if k else "near-singular J")
+        ax.axvspan(
+            t0, t1, color="tab:red", alpha=0.12, lw=0, label=None if k else "near-singular J"
+        )
     wrist = next((s for s in rep.singularities if s.kind == "wrist"), None)
     note = f"sigma_min(J) = {rep.sigma_min:.2g} at t = {rep.t_sigma_min:.2f} s"
     if wrist is not None:
