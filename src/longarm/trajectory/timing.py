@@ -43,7 +43,7 @@ __all__ = ["GeometryFn", "TimingLaw", "retime_joint_path"]
 GeometryFn = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
 
 #: ratio the in-loop checks aim below (leaves room for what the grid geometry does not see)
-TARGET_RATIO = 0.995
+TARGET_RATIO = 0.999
 #: relative extra cut applied with every repair, so that repairs converge from one side
 REPAIR_SLACK = 0.01
 _KINDS = ("velocity", "acceleration", "jerk")
@@ -198,7 +198,7 @@ def _build_grid(
     return np.unique(np.concatenate([s, ends]))
 
 
-END_ZONE = 0.03
+END_ZONE = 0.025
 
 
 def _dilate_ends(q1: np.ndarray, q2: np.ndarray, vel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
