@@ -10,7 +10,7 @@ min / median / max over the rounds.
   residuals and without (``residual=False``).
 - EAIK (PyPI ``eaik``): ``DhRobot`` with joint 2 locked through ``fixed_axes``; all of its
   branches per pose (least-squares ones left out), ``IK_batched`` on 1 worker thread.
-- Pinocchio damped-least-squares CLIK (:func:`longarm.robots_other.standard.solve_ik_path` on the arm's
+- Pinocchio damped-least-squares CLIK (:func:`longarm.ik.numerical.solve_ik_path` on the arm's
   model with joint 2 locked, its default tolerance, limits not clipped as longarm and EAIK do
   not enforce them): 1 solution per pose, warm-started from the previous pose's.
 - roboticstoolbox-python: ``ETS.ik_LM`` (the ETS built once, outside the timing) with its
@@ -171,11 +171,11 @@ def _eaik_solutions(arm: LongArm, sols) -> tuple[np.ndarray, np.ndarray, int]:
 
 
 def _clik_runner(arm: LongArm, T: np.ndarray, q0: np.ndarray):
-    """Pinocchio DLS CLIK of longarm.robots_other.standard on the arm with joint 2 locked at Q2."""
+    """Pinocchio DLS CLIK of longarm.ik.numerical on the arm with joint 2 locked at Q2."""
     import pinocchio as pin
 
     from longarm.robot.urdf import TOOL_FRAME
-    from longarm.robots_other.standard import solve_ik_path
+    from longarm.ik.numerical import solve_ik_path
 
     q_lock = np.zeros(arm.model.nq)
     q_lock[1] = Q2
