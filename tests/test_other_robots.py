@@ -11,13 +11,8 @@ import pytest
 
 from longarm import InputError, UnreachableError
 from longarm.geometry.rotations import quat_wxyz_to_matrix, quat_xyzw_to_wxyz
-from longarm.robots_other.standard import (
-    MAX_JOINT_STEP,
-    default_waypoints,
-    load_robot,
-    plan_robot_path,
-    solve_ik_path,
-)
+from longarm.ik.numerical import MAX_JOINT_STEP, solve_ik_path
+from longarm.robots_other.standard import default_waypoints, load_robot, plan_robot_path
 from longarm.viz.viewer import Viewer, build_scene
 
 #: IK residual [m], [rad] (the solver's tolerance on the SE(3) error is 1e-10).
