@@ -28,8 +28,6 @@ branches (largest joint difference, wrapped).
 from __future__ import annotations
 
 import argparse
-import contextlib
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -37,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from longarm.bench import one_thread
 from longarm.geometry.se3 import pose_error
 from longarm.ik.pieper import wrap_angle
 from longarm.planning.arm import LongArm
@@ -106,19 +105,6 @@ def paper_path_poses(dt: float = 1e-3) -> np.ndarray:
     return BSplinePath(paper_waypoints(), duration=12.0).sample(dt=dt).T_world_tool
 
 
-def _one_thread():
-    """threadpoolctl's 1-thread limit for BLAS/OpenMP pools, and a note saying what was done."""
-    try:
-        from threadpoolctl import threadpool_limits  # type: ignore[import-not-found]
-    except ImportError:
-        env = {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
-        return contextlib.nullcontext(), (
-            "threadpoolctl not installed: BLAS/OpenMP pools as set by the environment "
-            f"({', '.join(f'{k}={v}' for k, v in env.items())}); the calls timed are single-threaded"
-        )
-    return threadpool_limits(limits=1), "BLAS/OpenMP pools limited to 1 thread (threadpoolctl)"
-
-
 def _interleaved(runs: dict[str, Callable[[], object]], rounds: int) -> dict[str, list[float]]:
     """Each callable once untimed (warm-up), then ``rounds`` rounds of one timed call each; round
     r starts with the r-th callable (the order rotates)."""
@@ -174,8 +160,8 @@ def _clik_runner(arm: LongArm, T: np.ndarray, q0: np.ndarray):
     """Pinocchio DLS CLIK of longarm.ik.numerical on the arm with joint 2 locked at Q2."""
     import pinocchio as pin
 
-    from longarm.robot.urdf import TOOL_FRAME
     from longarm.ik.numerical import solve_ik_path
+    from longarm.robot.urdf import TOOL_FRAME
 
     q_lock = np.zeros(arm.model.nq)
     q_lock[1] = Q2
@@ -258,7 +244,7 @@ def run(
     if poses is not None:
         T = T[: max(int(poses), 1)]
     n = T.shape[0]
-    limit, thread_note = _one_thread()
+    limit, thread_note = one_thread()
     notes = [thread_note]
     with limit:
         ref = arm.ik(T, Q2)

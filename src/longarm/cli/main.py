@@ -30,7 +30,8 @@ __all__ = ["main"]
 _BENCHES = {
     "ik": "analytic IK, all 8 branches, vs EAIK, Pinocchio CLIK and roboticstoolbox ik_LM",
     "path": "sampling the paper's 12,001-sample path vs scipy BSpline + RotationSpline",
-    "plan": "the whole paper pipeline vs roboticstoolbox ctraj + ik_LM",
+    "plan": "the whole paper pipeline vs roboticstoolbox ik_LM",
+    "retime": "time-optimal jerk-limited re-timing of the paper's path vs toppra (vel+acc)",
 }
 
 
@@ -304,14 +305,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         raise LongArmError(
             f"unknown benchmark {args.name!r}; expected one of: {known}", value=args.name
         )
-    try:
-        module = importlib.import_module(f"longarm.bench.{args.name}")
-    except ModuleNotFoundError as exc:
-        if exc.name == f"longarm.bench.{args.name}":
-            raise LongArmError(
-                f"benchmark {args.name!r} is not available yet", value=args.name
-            ) from None
-        raise
+    module = importlib.import_module(f"longarm.bench.{args.name}")
     return int(module.main(list(args.bench_args)))
 
 

@@ -159,10 +159,12 @@ def joint_rates(
     q_start: np.ndarray | str | None = None,
     *,
     max_step: float,
+    ik_path: IKPathResult | None = None,
 ) -> JointRates:
-    """q by the IK path, dq and ddq through the Jacobian, at every sample (see the module)."""
+    """q by the IK path (or the given ``ik_path`` on these samples), dq and ddq through the
+    Jacobian, at every sample (see the module)."""
     T = samples.T_world_tool
-    path = solve_path(solver, T, q2, q_start, max_step=max_step)
+    path = solve_path(solver, T, q2, q_start, max_step=max_step) if ik_path is None else ik_path
     q = path.q
     n = q.shape[0]
     kin = arm.batch_kinematics(q)  # one pass of the chain, as vectors of length N

@@ -26,7 +26,8 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 
 from longarm.errors import InputError, LongArmError, PathContinuityError, UnreachableError
-from longarm.ik.reachability import explain_unreachable
+from longarm.ik.path_following import IKPathResult, solve_path
+from longarm.ik.reachability import FAMILY_SWITCH_STEP, explain_unreachable
 from longarm.trajectory.joint_trajectory import (
     FREE_JOINTS,
     JointRates,
@@ -40,13 +41,17 @@ from longarm.trajectory.timing import TimingLaw, retime_joint_path
 if TYPE_CHECKING:
     from longarm.ik.pieper import PieperIK
     from longarm.kinematics.model import ArmModel
-    from longarm.path.tool_path import PathSamples
+    from longarm.path.samples import PathSamples
 
 __all__ = ["THIRD_DERIVATIVE_STEP", "PathGeometry", "choose_start", "retime"]
 
 #: Step of the central difference of q'' that gives q''' [s of path time]: truncation
 #: ~ h^2 q^(5) (features 0.01 s wide near the paper's wrist pass) against rounding ~ eps q''/h.
 THIRD_DERIVATIVE_STEP = 1e-5
+#: Samples this close in path time [s] are dense enough for the third derivative by
+#: differences of the analytic second derivative between them; sparser ones get the central
+#: difference of step THIRD_DERIVATIVE_STEP.
+DENSE_SPACING = 0.05
 #: Largest joint move between the IK samples of the geometry [rad]; a larger one is refined by
 #: inserting samples between the two (near-singular passages), at most :data:`MAX_REFINE` times.
 GEOMETRY_MAX_STEP = 0.05
@@ -84,45 +89,75 @@ class PathGeometry:
         self.last: tuple[np.ndarray, JointRates] | None = None
         self.calls = 0
 
+    def _grid(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, PathSamples, IKPathResult]:
+        """The path times s refined where a joint would move more than
+        :data:`GEOMETRY_MAX_STEP` between two samples (near-singular passages), with a mask of
+        the samples asked for, the path samples and the IK path on them."""
+        grid = s
+        asked = np.ones(s.shape[0], dtype=bool)  # False for the samples refinement inserts
+        for _ in range(MAX_REFINE + 1):
+            samples = self.path.at(grid)
+            try:
+                ik = solve_path(
+                    self.solver,
+                    samples.T_world_tool,
+                    self.q2,
+                    self.q_start,
+                    max_step=FAMILY_SWITCH_STEP,
+                )
+            except PathContinuityError as exc:
+                k = exc.sample
+                a = grid[k - 1] if k > 0 else grid[0]
+                raise PathContinuityError(
+                    f"the path crosses a singularity exactly near path time {a:.9g} s: joint "
+                    f"{exc.joint} would turn by {exc.step:.4g} rad while the tool does not move "
+                    "(a self-motion the re-timing does not plan yet); move a waypoint off the "
+                    "singularity",
+                    sample=exc.sample,
+                    joint=exc.joint,
+                    step=exc.step,
+                ) from None
+            big = np.flatnonzero(ik.step > GEOMETRY_MAX_STEP)
+            big = big[big > 0]
+            if big.size == 0:
+                return grid, asked, samples, ik
+            pieces, masks, start = [], [], 0
+            for k in big:
+                a, b = grid[k - 1], grid[k]
+                if b - a < MIN_REFINE_INTERVAL:
+                    raise PathContinuityError(
+                        f"the path crosses a singularity exactly near path time {a:.9g} s: a "
+                        f"joint turns by {ik.step[k]:.4g} rad while the tool does not move (a "
+                        "self-motion the re-timing does not plan yet); move a waypoint off "
+                        "the singularity",
+                        sample=int(k),
+                        joint=0,
+                        step=float(ik.step[k]),
+                    )
+                m = min(int(np.ceil(ik.step[k] / GEOMETRY_MAX_STEP)) * 2, 64)
+                pieces += [grid[start:k], np.linspace(a, b, m + 1)[1:-1]]
+                masks += [asked[start:k], np.zeros(m - 1, dtype=bool)]
+                start = k
+            grid = np.concatenate([*pieces, grid[start:]])
+            asked = np.concatenate([*masks, asked[start:]])
+        raise PathContinuityError(  # pragma: no cover - refinement limit
+            "the joint path jumps in too many places to refine", sample=0, joint=0, step=0.0
+        )
+
     def rates(self, s: np.ndarray) -> JointRates:
         """q, q', q'' (path-time derivatives) at sorted path times, refining locally where a
         joint would move more than :data:`GEOMETRY_MAX_STEP` between two of them."""
         s = np.asarray(s, dtype=np.float64)
-        grid = s
-        asked = np.ones(s.shape[0], dtype=bool)  # False for the samples refinement inserts
-        for _ in range(MAX_REFINE + 1):
-            try:
-                jr = joint_rates(
-                    self.arm,
-                    self.solver,
-                    self.path.at(grid),
-                    self.q2,
-                    self.q_start,
-                    max_step=GEOMETRY_MAX_STEP,
-                )
-            except PathContinuityError as exc:
-                k = exc.sample
-                if k <= 0:
-                    raise
-                a, b = grid[k - 1], grid[k]
-                if b - a < MIN_REFINE_INTERVAL:
-                    raise PathContinuityError(
-                        f"the path crosses a singularity exactly near path time {a:.9g} s: "
-                        f"joint {exc.joint} turns by {exc.step:.4g} rad while the tool does not "
-                        "move (a self-motion the re-timing does not plan yet); move a waypoint "
-                        "off the singularity",
-                        sample=exc.sample,
-                        joint=exc.joint,
-                        step=exc.step,
-                    ) from None
-                grid = np.concatenate([grid[:k], np.linspace(a, b, 10)[1:-1], grid[k:]])
-                asked = np.concatenate([asked[:k], np.zeros(8, dtype=bool), asked[k:]])
-                continue
-            break
-        else:  # pragma: no cover - refinement limit
-            raise PathContinuityError(
-                "the joint path jumps in too many places to refine", sample=0, joint=0, step=0.0
-            )
+        _, asked, samples, ik = self._grid(s)
+        jr = joint_rates(
+            self.arm,
+            self.solver,
+            samples,
+            self.q2,
+            self.q_start,
+            max_step=FAMILY_SWITCH_STEP,
+            ik_path=ik,
+        )
         if not asked.all():
             jr = take_samples(jr, np.flatnonzero(asked))
         self.calls += 1
@@ -130,21 +165,28 @@ class PathGeometry:
 
     def __call__(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         s = np.asarray(s, dtype=np.float64)
+        steps = np.diff(s)
+        if s.shape[0] >= 3 and np.all(steps > 0) and steps.max() <= DENSE_SPACING:
+            # dense samples (the output): the third derivative by second-order differences of
+            # the analytic second derivative between them
+            jr = self.rates(s)
+            q3 = np.gradient(jr.ddq, s, axis=0, edge_order=2)
+            self.last = (s, jr)
+            return jr.q, jr.dq, jr.ddq, q3
         end = float(self.path.duration)
         h = THIRD_DERIVATIVE_STEP * max(end, 1.0)
         lo = np.clip(s - h, 0.0, end)
         hi = np.clip(s + h, 0.0, end)
-        stack = np.stack([lo, s, hi], axis=1).reshape(-1)
+        stack = np.unique(np.concatenate([lo, s, hi]))  # sorted, for the branch continuity
         jr = self.rates(stack)
-        q = jr.q.reshape(-1, 3, 7)
-        q1 = jr.dq.reshape(-1, 3, 7)
-        q2 = jr.ddq.reshape(-1, 3, 7)
+        i_lo, i_s, i_hi = (np.searchsorted(stack, x) for x in (lo, s, hi))
         width = (hi - lo)[:, None]
         with np.errstate(invalid="ignore", divide="ignore"):
-            q3 = (q2[:, 2] - q2[:, 0]) / np.where(width > 0, width, np.nan)
+            q3 = (jr.ddq[i_hi] - jr.ddq[i_lo]) / np.where(width > 0, width, np.nan)
         q3 = np.nan_to_num(q3, nan=0.0)
-        self.last = (s, take_samples(jr, np.arange(1, jr.q.shape[0], 3)))
-        return q[:, 1], q1[:, 1], q2[:, 1], q3
+        sub = take_samples(jr, i_s)
+        self.last = (s, sub)
+        return sub.q, sub.dq, sub.ddq, q3
 
 
 def choose_start(
