@@ -9,7 +9,7 @@ from longarm import BSplinePath, InputError, Waypoint, paper_waypoints
 from longarm.trajectory.joint_trajectory import FREE_JOINTS
 from longarm.trajectory.report import time_scale_factor
 
-from .conftest import FK_TOL_M, FK_TOL_RAD
+from ..conftest import FK_TOL_M, FK_TOL_RAD
 
 #: Central differences at dt = 1 ms of a smooth joint path: error ~ dt^2 / 6 * |d3q| [rad/s] and
 #: [rad/s^2] on a path with joint jerks of order 1 rad/s^3.

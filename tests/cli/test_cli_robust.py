@@ -20,7 +20,7 @@ from longarm.cli.main import main
 from longarm.errors import MeshcatServerError
 from longarm.planning.plan import DATA_FILES
 
-SRC = Path(__file__).resolve().parents[1] / "src"
+SRC = Path(__file__).resolve().parents[2] / "src"
 FAST = ["--dt", "0.01", "--no-plots", "--quiet"]
 TIMED = """\
 waypoints:

@@ -17,7 +17,7 @@ from longarm import (
     save_waypoints,
 )
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "robots" / "long_arm" / "paper_waypoints.yaml"
 #: A normalised quaternion is unit to rounding.
 UNIT_TOL = 1e-15

@@ -14,7 +14,7 @@ from longarm import load_robot_data, urdf_text, write_urdf
 from longarm.kinematics.dh import dh_chain
 from longarm.robot.urdf import Primitive, default_urdf_file, link_primitives, mass_properties
 
-from .conftest import FK_TOL_M, FK_TOL_RAD
+from ..conftest import FK_TOL_M, FK_TOL_RAD
 
 GRAVITY = 9.81  # [m/s^2], Pinocchio's default |g|
 

@@ -9,7 +9,7 @@ import pytest
 from longarm import InputError, LongArm
 from longarm.kinematics.validation import fk_three_way, jacobian_check, twist_fd
 
-from .conftest import FD_TOL, FK_TOL_M, FK_TOL_RAD, SAME_FORMULA_TOL
+from ..conftest import FD_TOL, FK_TOL_M, FK_TOL_RAD, SAME_FORMULA_TOL
 
 N_RANDOM = 300
 

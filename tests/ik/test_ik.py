@@ -9,7 +9,7 @@ import pytest
 from longarm import InputError, UnreachableError
 from longarm.ik.pieper import BRANCH_LABELS, IKFailure, Singularity, wrap_angle
 
-from .conftest import FK_TOL_M, FK_TOL_RAD
+from ..conftest import FK_TOL_M, FK_TOL_RAD
 
 N_RANDOM = 100_000
 #: The generating configuration is recovered to this, divided by the conditioning of the pose:

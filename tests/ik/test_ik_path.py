@@ -8,7 +8,7 @@ import pytest
 from longarm import InputError, JointLimitError, PathContinuityError, UnreachableError
 from longarm.ik.pieper import Singularity, wrap_angle
 
-from .conftest import FK_TOL_M, FK_TOL_RAD
+from ..conftest import FK_TOL_M, FK_TOL_RAD
 
 #: A joint path recovered from its own poses, to this [rad] (away from singularities).
 RECOVER_TOL_RAD = 1e-9

@@ -26,7 +26,7 @@ from longarm._util.io import (
 )
 from longarm.errors import LongArmError, OutputError
 
-SRC = Path(__file__).resolve().parents[1] / "src"
+SRC = Path(__file__).resolve().parents[2] / "src"
 
 
 def _dead_pid() -> int:

@@ -18,7 +18,7 @@ from longarm.cli.main import main
 from longarm.robot.data import DEFAULT_ROBOT_DIR, load_robot_data
 from longarm.robot.urdf import urdf_text, write_urdf
 
-SRC = Path(__file__).resolve().parents[1] / "src"
+SRC = Path(__file__).resolve().parents[2] / "src"
 
 
 @pytest.fixture
