@@ -17,7 +17,7 @@ CROSS_CHECK_TOL = 1e-12
 INTERP_TOL = 1e-12
 #: A continuous derivative across a knot: left and right limits agree to rounding.
 CONTINUITY_TOL = 1e-9
-#: The through-targets collocation matrix stays this well conditioned (READING.md §7).
+#: The through-targets collocation matrix stays this well conditioned (docs/paper_notes.md).
 COND_MAX = 100.0
 DEGREES = (1, 2, 3, 4, 5, 6, 7)
 
@@ -103,7 +103,7 @@ def test_paper_eqs_9_to_13_literally_give_12001_samples():
 
 
 def test_eq10_as_printed_with_m_transposed_misses_p1():
-    """READING.md §2: G_i = [P_i..P_{i+4}] M^T does not start at P1; G_i = [..] M does."""
+    """docs/paper_notes.md: G_i = [P_i..P_{i+4}] M^T does not start at P1; G_i = [..] M does."""
     P = bs.repeat_end_points(np.array([[4.0], [6.5], [14.0]]), 4)
     T0 = np.array([0.0, 0.0, 0.0, 0.0, 1.0])  # u = 0
     M = bs.PAPER_BASIS_MATRIX
@@ -192,7 +192,7 @@ def test_interpolation_passes_through_at_rest_and_well_conditioned(rng, p):
 
 
 def test_even_degree_knot_collocation_is_ill_conditioned_but_midpoints_are_not():
-    """READING.md §7 on the uniform quartic: knot values [1, 11, 11, 1]/24 give a condition number
+    """docs/paper_notes.md on the uniform quartic: knot values [1, 11, 11, 1]/24 give a condition number
     growing with the number of segments (into the thousands); midpoint values
     [1, 76, 230, 76, 1]/384 stay below 5."""
     M = bs.uniform_basis_matrix(4)

@@ -98,10 +98,10 @@ def test_paper_example_12001_samples_from_p1_to_p3_at_rest():
         np.testing.assert_allclose(getattr(s, field)[[0, -1]], 0.0, atol=ROUND_TOL, err_msg=field)
     np.testing.assert_allclose(s.quat_wxyz[0], [0.0, 0.0, 1.0, 0.0], atol=ROUND_TOL)
     assert _angle(s.quat_wxyz[-1], np.array([H, H, 0.0, 0.0])) < ROUND_TOL
-    # Fig. 7: the tool z axis starts pointing down and ends at [0, -1, 0] (READING.md §5)
+    # Fig. 7: the tool z axis starts pointing down and ends at [0, -1, 0] (docs/paper_notes.md)
     np.testing.assert_allclose(s.R_world_tool[0][:, 2], [0.0, 0.0, -1.0], atol=ROUND_TOL)
     np.testing.assert_allclose(s.R_world_tool[-1][:, 2], [0.0, -1.0, 0.0], atol=ROUND_TOL)
-    # Eq. 8 control points; the spline does not reach P2 (READING.md §6)
+    # Eq. 8 control points; the spline does not reach P2 (docs/paper_notes.md)
     np.testing.assert_allclose(path.control_points[:, 2], [4, 4, 4, 4, 6.5, 14, 14, 14, 14])
     assert np.abs(s.position[:, 2] - 6.5).min() < 1e-3
     z_at_p2 = s.quat_wxyz[np.argmin(np.abs(s.position[:, 2] - 6.5))]
@@ -125,7 +125,7 @@ def test_paper_example_is_the_matrix_form_and_scipys_bspline(orientation):
 
 def test_paper_orientation_is_eq14_with_the_axis_renormalised():
     """Eqs. 15-17 splined as four numbers, the axis renormalised, back through Eq. 14; without
-    the renormalisation |Q| would drop to about 0.85 (READING.md §6)."""
+    the renormalisation |Q| would drop to about 0.85 (docs/paper_notes.md)."""
     path = BSplinePath(paper_waypoints())
     eq15_17 = np.array([[np.pi, 0, 1, 0], [np.pi / 2, 0, 1, 0], [np.pi / 2, 1, 0, 0]], dtype=float)
     pp = bs.PiecewisePolynomial.from_matrix_form(bs.repeat_end_points(eq15_17, 4), 4, 12.0)

@@ -20,7 +20,7 @@ def test_builtin_robot_matches_reading_md_table():
     data = load_robot_data()
     assert data.lengths == {"L1": 2.2, "L2": 5.0, "L3": 4.5, "L4": 5.3, "L_tool": 1.5}
     h = math.pi / 2
-    expected = [  # theta_offset, d, a, alpha (READING.md section 1)
+    expected = [  # theta_offset, d, a, alpha (docs/paper_notes.md)
         (0.0, 2.2, 0.0, -h),
         (-h, 0.0, 5.0, 0.0),
         (0.0, 0.0, 4.5, 0.0),

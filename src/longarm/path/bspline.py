@@ -5,7 +5,7 @@ Two independent ways to build the same curves, cross-checked in the tests:
 * **Matrix form** (paper Eqs. 5-13, uniform knots): longarm's reproduction of the paper.
   :func:`uniform_basis_matrix` is the ``(p+1, p+1)`` matrix ``M`` whose rows are the uniform
   basis functions ``b_0 .. b_p`` and whose columns are the powers ``u^p, ..., u, 1`` (Eq. 6 for
-  ``p = 4``, read as in READING.md §2). The coefficients of segment ``i`` are
+  ``p = 4``, read as in docs/paper_notes.md). The coefficients of segment ``i`` are
   ``G_i = [P_i, ..., P_{i+p}] @ M`` (Eq. 10 as corrected: the printed ``M^T`` is wrong) and the
   segment is ``G_i @ [u^p, ..., 1]^T`` (Eqs. 12-13).
 * **General form** (Eqs. 1-3, any degree and knot vector): ``scipy.interpolate.BSpline``
@@ -17,7 +17,7 @@ sampling: every field at 12,001 samples costs one small matrix product per span 
 evaluating ``scipy.interpolate.BSpline`` and its derivatives: ``longarm bench path``).
 
 :func:`interpolate_rest_to_rest` gives the control points of a clamped spline that passes
-through given values at given sites and starts and ends at rest. READING.md §7: for an even
+through given values at given sites and starts and ends at rest. docs/paper_notes.md: for an even
 degree the knots sit half way between the sites, so every site is collocated at a span midpoint,
 never at a knot (that system is badly conditioned and rings); for an odd degree at the sites.
 """
@@ -385,7 +385,7 @@ def interpolation_knots(sites: np.ndarray, degree: int, rest_order: int) -> np.n
 
     Interior knots sit at the interior sites for an odd degree and half way between consecutive
     sites for an even degree, so that every site is collocated inside a span, never at an
-    even-degree knot (READING.md §7: knot collocation of an even degree is ill-conditioned and
+    even-degree knot (docs/paper_notes.md: knot collocation of an even degree is ill-conditioned and
     rings). The end conditions need ``2 rest_order + 1 - p`` (odd ``p``) or ``2 rest_order - p``
     (even ``p``) more knots: one in each end interval, at :data:`END_KNOT_FRACTION` of the way
     from the end to the first (last) natural knot or site.

@@ -154,7 +154,7 @@ class Waypoint:
 
 
 def paper_waypoints() -> list[Waypoint]:
-    """Eq. 7's three targets (READING.md §5): P1 tool down, P2, P3; positions [m], no times."""
+    """Eq. 7's three targets (docs/paper_notes.md): P1 tool down, P2, P3; positions [m], no times."""
     h = float(np.sqrt(0.5))
     return [
         Waypoint([4.0, 0.0, 4.0], [0.0, 0.0, 1.0, 0.0]),
