@@ -56,6 +56,8 @@ CSV_COLUMNS = (
 )
 #: Relative margin added to the time-scaling factor of ``fit_limits``.
 FIT_MARGIN = 1e-6
+#: Stretches ``fit_limits`` may take (the second one closes the gap the finer sampling opens).
+FIT_ROUNDS = 4
 #: The most samples a plan may have (about 170x the paper's 12,001: 12 s at 6 us).
 MAX_SAMPLES = 2_000_000
 #: Peak memory per sample of a plan with its files [bytes] (measured: about 1.8 kB; margin).
@@ -292,13 +294,18 @@ def plan(
         )
     _check_waypoints_reachable(arm, wps, s.q2)
     result = _plan_once(arm, wps, s)
-    # the closed-form factor is exact for the continuous path; the margin keeps the peaks of the
-    # re-sampled one (other phases of the 1 ms grid) inside the limits too
-    k = result.trajectory.report.time_scale * (1.0 + FIT_MARGIN)
+    # the closed-form factor is exact for the sampled peaks; the stretched path is sampled more
+    # finely in its own time, so its peaks can be a little higher: stretch again until every
+    # rate limit holds at the samples (the margin keeps them inside)
     if s.fit_limits and result.trajectory.report.time_scale > 1.0:
-        duration = result.path.duration * k
-        result = _plan_once(arm, _scaled(wps, k), replace(s, duration=duration))
-        result = replace(result, time_scale_applied=k)
+        base, total = result.path.duration, 1.0
+        for _ in range(FIT_ROUNDS):
+            k = result.trajectory.report.time_scale
+            if k <= 1.0:
+                break
+            total *= k * (1.0 + FIT_MARGIN)
+            result = _plan_once(arm, _scaled(wps, total), replace(s, duration=base * total))
+        result = replace(result, time_scale_applied=total)
     return result
 
 
