@@ -43,6 +43,9 @@ class LongArmError(Exception):
 class InputError(LongArmError, ValueError):
     """An argument passed to the Python API has the wrong shape, type or value."""
 
+    #: the path duration [s] when :func:`longarm.planning.plan` rejects its ``dt``, else ``None``
+    duration: float | None = None
+
 
 class RobotDataError(LongArmError, ValueError):
     """The robot data file is missing, malformed, or holds a physically impossible value.

@@ -18,7 +18,8 @@ _T = TypeVar("_T")
 
 def best_of(f: Callable[[], _T], repeats: int) -> tuple[float, _T]:
     """The best wall time of ``repeats`` calls of ``f`` [s], and the last call's result."""
-    best, out = float("inf"), None
+    best = float("inf")
+    out: _T
     for _ in range(max(int(repeats), 1)):
         t0 = time.perf_counter()
         out = f()

@@ -109,7 +109,7 @@ def paper_path_poses(dt: float = 1e-3) -> np.ndarray:
 def _one_thread():
     """threadpoolctl's 1-thread limit for BLAS/OpenMP pools, and a note saying what was done."""
     try:
-        from threadpoolctl import threadpool_limits  # type: ignore[import-not-found]
+        from threadpoolctl import threadpool_limits
     except ImportError:
         env = {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
         return contextlib.nullcontext(), (

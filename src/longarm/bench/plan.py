@@ -65,9 +65,9 @@ def longarm_job(arm: LongArm, dt: float = 1e-3) -> JointTrajectory:
 def rtb_robot(arm: LongArm) -> Any:
     """The arm as a roboticstoolbox ``ETS`` (joint 2 locked at 0), built once."""
     import roboticstoolbox as rtb
+    from roboticstoolbox.ets import ET, ETS
 
-    ET = rtb.ET
-    ets = None
+    elems: list[ET] = []
     for i, row in enumerate(arm.robot_data.dh):
         parts = [ET.Rz(0.0 + row.theta_offset)] if i == 1 else [ET.Rz()]  # joint 2 locked at 0
         if i != 1 and row.theta_offset:
@@ -81,9 +81,8 @@ def rtb_robot(arm: LongArm) -> Any:
             )
             if v
         ]
-        for p in parts:
-            ets = p if ets is None else ets * p
-    return rtb.Robot(ets).ets()
+        elems += parts
+    return rtb.Robot(ETS(elems)).ets()
 
 
 def rtb_job(ets: Any, arm: LongArm, T_world_tool: np.ndarray, t: np.ndarray, q0: np.ndarray):

@@ -177,7 +177,7 @@ def _reason_name(code: int) -> str:
 def _flag_names(bits: int) -> str:
     from longarm.ik.pieper import Singularity
 
-    return " ".join(f.name.lower() + "-singular" for f in Singularity if f and bits & f)
+    return " ".join(str(f.name).lower() + "-singular" for f in Singularity if f and bits & f)
 
 
 def _planned(args: argparse.Namespace):

@@ -133,7 +133,7 @@ def _split_primitives(
     outer: list[Primitive] = []
     for p in prims:
         lo = p.xyz[0] - p.size[0] / 2.0 if p.kind == "box" else None
-        if p.kind == "box" and p.rpy == (0.0, 0.0, 0.0) and lo < x_cut < lo + p.size[0]:
+        if lo is not None and p.rpy == (0.0, 0.0, 0.0) and lo < x_cut < lo + p.size[0]:
             hi = lo + p.size[0]
             y, z = p.xyz[1], p.xyz[2]
             inner.append(

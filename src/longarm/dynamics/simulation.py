@@ -106,7 +106,7 @@ class JointReference:
             raise InputError(
                 f"t must be (N,) times [s] with N >= 2, got shape {t.shape}", value=t, field="t"
             )
-        bad = np.flatnonzero(~np.isfinite(t))
+        bad: np.ndarray = np.flatnonzero(~np.isfinite(t))
         if bad.size:
             raise InputError(
                 f"t must be finite, got {float(t[bad[0]])!r} at sample {bad[0]}", value=t, field="t"
@@ -247,7 +247,9 @@ class Simulation:
         return np.linalg.norm(self.p_tcp - self.p_tcp_rigid, axis=1)
 
 
-def _reference(ref: JointReference, dt: float, settle: float) -> tuple[np.ndarray, ...]:
+def _reference(
+    ref: JointReference, dt: float, settle: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
     """The reference on the control grid: ``(t (K,), q, dq, ddq (K, 7), t_stop)``, held at rest
     after its end."""
     if isinstance(settle, bool) or not (
@@ -266,7 +268,7 @@ def _reference(ref: JointReference, dt: float, settle: float) -> tuple[np.ndarra
             r[moving, i] = np.interp(ts[moving], t, a[:, i])
         r[~moving] = a[-1] if j == 0 else 0.0
         out.append(r)
-    return ts, *out, t_stop
+    return ts, out[0], out[1], out[2], t_stop
 
 
 def reference_track(flex: FlexibleArm, ts: np.ndarray, q_ref: np.ndarray) -> ReferenceTrack:

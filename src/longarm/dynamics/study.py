@@ -14,7 +14,7 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 
@@ -144,6 +144,23 @@ class VibrationTable:
         )
 
 
+class _PathOptions(TypedDict):
+    """The path keywords of the profile builders."""
+
+    waypoints: Sequence[Any] | None
+    orientation: str
+    q2: float
+
+
+class _RunOptions(TypedDict):
+    """The keywords of :func:`_run`."""
+
+    settle: float
+    controller: str
+    gains: Gains
+    threshold: float
+
+
 def _run(
     flex: FlexibleArm,
     timed: TimedProfile,
@@ -219,8 +236,13 @@ def run_comparison(
     arm = arm or LongArm.load()
     flex = flex or FlexibleArm(arm, damping_ratio=damping_ratio)
     gains = Gains(bandwidth_hz)
-    run = {"settle": settle, "controller": controller, "gains": gains, "threshold": threshold}
-    path = {"waypoints": waypoints, "orientation": orientation, "q2": q2}
+    run: _RunOptions = {
+        "settle": settle,
+        "controller": controller,
+        "gains": gains,
+        "threshold": threshold,
+    }
+    path: _PathOptions = {"waypoints": waypoints, "orientation": orientation, "q2": q2}
     rows: dict[str, list[ProfileResult]] = {"equal-time": [], "equal-limits": []}
     timing = {"equal-time": equal_time, "equal-limits": equal_limits}
     for comparison in ("equal-time", "equal-limits"):

@@ -177,7 +177,7 @@ def solve_path(
     # --- follow the chosen slot, vectorised between the (rare) samples where it changes or
     # where the sample is solved again (near a singularity, holding the free angle steady)
     qj = np.ascontiguousarray(qs.transpose(2, 1, 0))  # (7, 8, n): the IK's own layout
-    resolve = (flags & _RESOLVE).any(axis=1)
+    resolve = np.asarray((flags & _RESOLVE).any(axis=1))
     resolve_at = np.flatnonzero(resolve)
     chosen = np.empty(n, dtype=np.intp)
     step = np.zeros(n)

@@ -185,8 +185,8 @@ def fk_three_way(arm: ArmModel, n: int = 300, seed: int = 0, *, progress: bool =
         batch_vs_pinocchio_m=b_m,
         batch_vs_pinocchio_rad=b_r,
         worst_q=tuple(float(x) for x in q[worst]),
-        home_wrist_m=tuple(float(x) for x in home_wrist),
-        home_tool_m=tuple(float(x) for x in home_tool),
+        home_wrist_m=(float(home_wrist[0]), float(home_wrist[1]), float(home_wrist[2])),
+        home_tool_m=(float(home_tool[0]), float(home_tool[1]), float(home_tool[2])),
         home_error_m=float(home_err),
     )
 

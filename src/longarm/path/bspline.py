@@ -438,5 +438,6 @@ def interpolate_rest_to_rest(
         )
     knots = interpolation_knots(tau, p, r)
     rest = [(j, np.zeros(Y.shape[1])) for j in range(1, r + 1)] or None
-    spl = make_interp_spline(tau, Y, k=p, t=knots, bc_type=(rest, rest))
+    # scipy-stubs omit bc_type's documented (order, value) lists
+    spl = make_interp_spline(tau, Y, k=p, t=knots, bc_type=(rest, rest))  # type: ignore[arg-type]
     return knots, np.asarray(spl.c)

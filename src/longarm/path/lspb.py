@@ -91,6 +91,7 @@ class LSPBPath:
         self._duration = T = float(duration)
         self._blend = tb = float(blend)
         times = through.waypoint_times
+        assert times is not None  # through=True
         tau = times.copy()
         tau[0], tau[-1] = tb / 2.0, T - tb / 2.0
         spans = np.diff(tau)

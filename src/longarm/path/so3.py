@@ -184,7 +184,7 @@ def so3_through(
     Bt = np.cumsum(N[:, ::-1], axis=1)[:, ::-1]  # ~B_j at the sites, (m, n)
     R0 = quat_wxyz_to_matrix(quat_wxyz[0])
     free = np.arange(rest + 1, n - rest)
-    col = {j: k for k, j in enumerate(free)}
+    col = {int(j): k for k, j in enumerate(free)}
 
     def log_rows(R: np.ndarray) -> np.ndarray:
         return quat_wxyz_to_rotvec(matrix_to_quat_wxyz(R)).reshape(-1, 3)

@@ -170,7 +170,7 @@ class BSplinePath:
         cols = [k * D + d for k in range(3) for d in range(3, D)]
         self._ori_stack = np.ascontiguousarray(stack[:, :, cols])
         if so3:
-            if self._through:
+            if self._times is not None:  # through
                 om = so3_through(knots, p, rest, self._times, quats)
             else:
                 om = so3_increments(bspline.repeat_end_points(quats, p))

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import yaml
 
 from longarm.errors import InputError, WaypointError
@@ -114,7 +115,7 @@ def _validate_waypoint(
     return pos, quat, time
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False)
 class Waypoint:
     """One target of the tool path.
 
@@ -129,11 +130,13 @@ class Waypoint:
     quat_wxyz: np.ndarray
     time: float | None = None
 
-    def __post_init__(self) -> None:
-        pos, quat, time = _validate_waypoint(self.position, self.quat_wxyz, self.time)
+    def __init__(
+        self, position: npt.ArrayLike, quat_wxyz: npt.ArrayLike, time: float | None = None
+    ) -> None:
+        pos, quat, t = _validate_waypoint(position, quat_wxyz, time)
         object.__setattr__(self, "position", pos)
         object.__setattr__(self, "quat_wxyz", quat)
-        object.__setattr__(self, "time", time)
+        object.__setattr__(self, "time", t)
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Waypoint):
@@ -225,7 +228,8 @@ def check_waypoint_times(
     """The path duration [s] (``duration`` already checked > 0 or None); checks the waypoint
     times: only with ``through``, the first 0, increasing, the last equal to the duration."""
     times = [w.time for w in wps]
-    timed = [i for i, t in enumerate(times) if t is not None]
+    known = {i: t for i, t in enumerate(times) if t is not None}
+    timed = list(known)
 
     def fail(i: int, message: str) -> WaypointError:
         return WaypointError(message, field=f"waypoints[{i}].time", value=times[i], path=path)
@@ -239,7 +243,7 @@ def check_waypoint_times(
     if times[0] not in (None, 0.0):
         raise fail(0, f"the path starts at t = 0 s, so the first time must be 0, got {times[0]}")
     for a, b in itertools.pairwise(timed):
-        if not times[b] > times[a]:
+        if not known[b] > known[a]:
             raise fail(
                 b, f"times must increase: waypoints[{a}].time is {times[a]} s, got {times[b]}"
             )
@@ -248,7 +252,7 @@ def check_waypoint_times(
         duration = last if last is not None else DEFAULT_DURATION
     if last is not None and abs(last - duration) > 1e-12 * max(1.0, duration):
         raise fail(len(wps) - 1, f"the last time ({last} s) must equal the duration ({duration} s)")
-    if timed and timed[-1] != len(wps) - 1 and not times[timed[-1]] < duration:
+    if timed and timed[-1] != len(wps) - 1 and not known[timed[-1]] < duration:
         raise fail(timed[-1], f"got {times[timed[-1]]} s, after the end of the path ({duration} s)")
     return float(duration)
 

@@ -201,7 +201,7 @@ def check_sampling(duration: float, dt: float, *, name: str = "dt") -> int:
     available = _available_memory()
     why = f"the limit is {MAX_SAMPLES:,} samples"
     by_memory = None if available is None else max(3, available // 2 // BYTES_PER_SAMPLE)
-    if by_memory is not None and by_memory < MAX_SAMPLES:
+    if available is not None and by_memory is not None and by_memory < MAX_SAMPLES:
         limit = by_memory
         why = f"half the memory available ({_gb(available)}) allows {limit:,} samples"
     if n > limit:
@@ -435,7 +435,9 @@ def write_outputs(
                 fh, table, delimiter=",", header=",".join(CSV_COLUMNS), comments="", fmt="%.17g"
             ),
         )
-        atomic_write(tmp / "trajectory.npz", lambda fh: np.savez(fh, **_arrays(result)))
+        atomic_write(
+            tmp / "trajectory.npz", lambda fh: np.savez(fh, allow_pickle=True, **_arrays(result))
+        )
         if plots:
             from longarm.viz.plots import write_figures
 

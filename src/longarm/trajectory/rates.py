@@ -139,7 +139,7 @@ class WristRates:
                 out[:, 3 + i, c] = ang[i]
         return out
 
-    def bias(self, dq: list[np.ndarray]) -> tuple[Vec3, Vec3]:
+    def bias(self, dq: list[np.ndarray | float]) -> tuple[Vec3, Vec3]:
         """``Jdot dq`` (linear, angular parts; 3 arrays each) for joint speeds ``dq`` (one array
         per joint of z, p, in chain order).
 

@@ -239,8 +239,13 @@ def retime(
     geometry = PathGeometry(arm, solver, path, q2, q_start)
     data = arm.robot_data
     free = list(FREE_JOINTS)
+
+    def free_geometry(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        q, d1, d2, d3 = geometry(s)
+        return q[:, free], d1[:, free], d2[:, free], d3[:, free]
+
     law: TimingLaw = retime_joint_path(
-        lambda s: tuple(x[:, free] for x in geometry(s)),  # type: ignore[arg-type]
+        free_geometry,
         float(path.duration),
         data.velocity_limits[free],
         data.acceleration_limits[free],

@@ -78,6 +78,7 @@ def _serve(http_port: int, zmq_port: int, parent_pid: int | None) -> None:
     import tornado.httpserver
     import tornado.ioloop
     import tornado.netutil
+    import tornado.websocket
     import zmq
     from meshcat.servers.zmqserver import ZMQWebSocketBridge
 
@@ -86,7 +87,7 @@ def _serve(http_port: int, zmq_port: int, parent_pid: int | None) -> None:
 
         def __init__(self) -> None:  # replaces the base __init__, which binds the web server
             self.host = LOOPBACK  # to every interface
-            self.websocket_pool = set()
+            self.websocket_pool: set[tornado.websocket.WebSocketHandler] = set()
             self.app = self.make_app()
             self.ioloop = tornado.ioloop.IOLoop.current()
             port = str(zmq_port) if zmq_port else "*"
@@ -110,7 +111,7 @@ def _serve(http_port: int, zmq_port: int, parent_pid: int | None) -> None:
     loop = tornado.ioloop.IOLoop.current()
 
     for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
-        loop.asyncio_loop.add_signal_handler(sig, loop.stop)
+        loop.asyncio_loop.add_signal_handler(sig, loop.stop)  # type: ignore[attr-defined]
     if parent_pid is not None:
 
         def check_parent() -> None:

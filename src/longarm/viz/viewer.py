@@ -560,7 +560,7 @@ def run_viewer(
     stopped on its own; without, it returns 0 as soon as the scene is sent (a smoke test). The
     server and every process started are stopped before it returns.
     """
-    restore: dict[int, Any] = {}
+    restore: dict[signal.Signals, Any] = {}
 
     def interrupt(signum: int, _frame: object) -> None:
         raise KeyboardInterrupt(signal.Signals(signum).name)
