@@ -174,8 +174,8 @@ def _clik_runner(arm: LongArm, T: np.ndarray, q0: np.ndarray):
     """Pinocchio DLS CLIK of longarm.ik.numerical on the arm with joint 2 locked at Q2."""
     import pinocchio as pin
 
-    from longarm.robot.urdf import TOOL_FRAME
     from longarm.ik.numerical import solve_ik_path
+    from longarm.robot.urdf import TOOL_FRAME
 
     q_lock = np.zeros(arm.model.nq)
     q_lock[1] = Q2

@@ -170,5 +170,3 @@ def solve_ik_path(
                 field="T_world_tool",
             )
     return NumericalIKPath(out, pos_err, rot_err, iters, conv, step)
-
-
