@@ -20,7 +20,8 @@ _T = TypeVar("_T")
 
 def best_of(f: Callable[[], _T], repeats: int) -> tuple[float, _T]:
     """The best wall time of ``repeats`` calls of ``f`` [s], and the last call's result."""
-    best, out = float("inf"), None
+    best = float("inf")
+    out: _T
     for _ in range(max(int(repeats), 1)):
         t0 = time.perf_counter()
         out = f()
@@ -31,7 +32,7 @@ def best_of(f: Callable[[], _T], repeats: int) -> tuple[float, _T]:
 def one_thread() -> tuple[contextlib.AbstractContextManager[Any], str]:
     """threadpoolctl's 1-thread limit for BLAS/OpenMP pools, and a note saying what was done."""
     try:
-        from threadpoolctl import threadpool_limits  # type: ignore[import-not-found]
+        from threadpoolctl import threadpool_limits
     except ImportError:
         env = {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
         return contextlib.nullcontext(), (

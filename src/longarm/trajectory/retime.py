@@ -122,7 +122,7 @@ class PathGeometry:
             if big.size == 0:
                 return grid, asked, samples, ik
             pieces, masks, start = [], [], 0
-            for k in big:
+            for k in big.tolist():
                 a, b = grid[k - 1], grid[k]
                 if b - a < MIN_REFINE_INTERVAL:
                     raise PathContinuityError(
@@ -281,8 +281,13 @@ def retime(
     geometry = PathGeometry(arm, solver, path, q2, q_start)
     data = arm.robot_data
     free = list(FREE_JOINTS)
+
+    def free_geometry(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        q, d1, d2, d3 = geometry(s)
+        return q[:, free], d1[:, free], d2[:, free], d3[:, free]
+
     law: TimingLaw = retime_joint_path(
-        lambda s: tuple(x[:, free] for x in geometry(s)),  # type: ignore[arg-type]
+        free_geometry,
         float(path.duration),
         data.velocity_limits[free],
         data.acceleration_limits[free],
