@@ -178,11 +178,17 @@ def test_labels_and_branch_access(arm):
         result.branch("sideways")
 
 
+def test_q2_typed_to_six_digits_is_the_joint2_angle(arm):
+    T = arm.fk(np.zeros(7))
+    assert arm.ik(T, 0.523599, residual=False).q2 == np.pi / 6
+    assert arm.ik_solver.check_q2(-0.523599) == -np.pi / 6
+
+
 def test_q2_must_be_a_joint2_angle(arm):
     T = arm.fk(np.zeros(7))
     with pytest.raises(
         InputError,
-        match=r"q2 = 0\.1 rad is not one of the robot's joint-2 angles \[-0\.523599, 0, 0\.523599\]",
+        match=r"q2 = 0\.1 rad is not one of the robot's joint-2 angles \[-pi/6 \(-0\.5235987755982988\), 0, pi/6 \(0\.5235987755982988\)\] rad \(to within 1e-05 rad\)",
     ):
         arm.ik(T, 0.1)
     with pytest.raises(InputError, match=r"q2 must be a number"):
@@ -422,3 +428,28 @@ def test_residuals_detect_a_wrong_joint_value(arm, delta):
             assert out_m[k, i] == pytest.approx(e_m, rel=1e-9, abs=1e-13)
             assert out_r[k, i] == pytest.approx(e_r, rel=1e-9, abs=1e-13)
         assert out_m[slots[i], i] + out_r[slots[i], i] > 0.1 * delta  # the wrong one is seen
+
+
+def test_distance_thresholds_scale_with_the_robot(arm):
+    """A tenth-size arm: the IK's distance tolerances are a tenth, and it classifies the scaled
+    poses of a path exactly as the full-size arm classifies the originals."""
+    from dataclasses import replace
+
+    from longarm import LongArm
+
+    small_data = replace(
+        arm.robot_data, dh=tuple(replace(r, a=r.a / 10, d=r.d / 10) for r in arm.robot_data.dh)
+    )
+    small = LongArm.from_data(small_data)
+    ratio = small.ik_solver.shoulder_tol_m / arm.ik_solver.shoulder_tol_m
+    assert ratio == pytest.approx(0.1) and small.robot_data.length_scale == pytest.approx(0.1)
+    rng = np.random.default_rng(7)
+    q = rng.uniform(-np.pi, np.pi, size=(500, 7))
+    q[:, 1] = 0.0
+    q[:20, 3] = np.pi / 2 - 1e-8  # near the stretched arm
+    T = arm.fk(q)
+    T_small = T.copy()
+    T_small[:, :3, 3] /= 10
+    big, little = arm.ik(T, 0.0, on_unreachable="nan"), small.ik(T_small, 0.0, on_unreachable="nan")
+    assert np.array_equal(big.valid, little.valid)
+    assert np.array_equal(big.singularity, little.singularity)

@@ -6,9 +6,7 @@ import argparse
 from collections.abc import Sequence
 
 from longarm.errors import LongArmError
-
-#: A typed joint-2 angle within this of an allowed one is taken as that angle [rad].
-Q2_INPUT_TOL = 1e-5
+from longarm.ik.branches import Q2_TOL as Q2_INPUT_TOL  # one tolerance, the IK's
 
 
 def joint2_angles_text(angles: Sequence[float]) -> str:

@@ -11,6 +11,7 @@ from longarm.errors import InputError
 
 __all__ = [
     "BRANCH_LABELS",
+    "Q2_TOL",
     "REACH_TOL_M",
     "SHOULDER_LOCK_M",
     "SHOULDER_TOL_M",
@@ -27,6 +28,9 @@ BRANCH_LABELS: tuple[str, ...] = tuple(
     f"{s}/{e}/{w}" for s in ("front", "back") for e in ("up", "down") for w in ("noflip", "flip")
 )
 
+#: A joint-2 angle within this of one of the robot's is taken as that angle [rad]: 0.523599
+#: (six digits) is pi/6.
+Q2_TOL = 1e-5
 #: Wrist centre within this of the reachable annulus counts as on its edge [m].
 REACH_TOL_M = 1e-10
 #: sin(elbow) / sin(theta6) below this: flagged near-singular (stretched/folded arm, wrist).

@@ -50,6 +50,7 @@ from longarm.ik.branches import (
     _TWO_PI,
     _WRIST_LOCK_SIN,
     BRANCH_LABELS,
+    Q2_TOL,
     REACH_TOL_M,
     SHOULDER_TOL_M,
     SINGULAR_SIN_TOL,
@@ -58,11 +59,10 @@ from longarm.ik.branches import (
     branch_index,
     wrap_angle,
 )
+from longarm.robot.data import angle_text
 
 #: Poses per chunk of the batch kernel (keeps its temporaries in cache).
 _CHUNK = 4096
-#: q2 matches one of the robot's joint-2 angles to this [rad].
-_Q2_TOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -162,6 +162,11 @@ class PieperIK:
     def __init__(self, arm: ArmModel) -> None:
         self.arm = arm
         data = arm.robot_data
+        # the distance tolerances [m] were set for the built-in arm: scaled to this one's reach
+        scale = data.length_scale
+        self.reach_tol_m = REACH_TOL_M * scale
+        self.shoulder_tol_m = SHOULDER_TOL_M * scale
+        self.shoulder_lock_m = _SHOULDER_LOCK_M * scale
         dh = data.dh_array
         half = np.pi / 2
         alpha_ok = np.allclose(dh[:, 3], [-half, 0.0, 0.0, 0.0, -half, half, 0.0], atol=1e-15)
@@ -188,7 +193,8 @@ class PieperIK:
         self._q2_canonical = {a: a for a in self.joint2_angles}
 
     def check_q2(self, q2: float) -> float:
-        """``q2`` as a float, if it is one of the robot's joint-2 angles; else an error."""
+        """The robot's joint-2 angle within :data:`~longarm.ik.branches.Q2_TOL` of ``q2`` [rad]
+        (so 0.523599 is pi/6); else an error listing the allowed angles exactly."""
         try:
             q2f = float(q2)
         except (TypeError, ValueError):
@@ -196,11 +202,12 @@ class PieperIK:
                 f"q2 must be a number [rad], got {q2!r}", value=q2, field="q2"
             ) from None
         for angle in self.joint2_angles:
-            if abs(angle - q2f) <= _Q2_TOL:
+            if abs(angle - q2f) <= Q2_TOL:
                 return angle
-        allowed = ", ".join(f"{a:.6g}" for a in self.joint2_angles)
+        allowed = ", ".join(angle_text(a) for a in self.joint2_angles)
         raise InputError(
-            f"q2 = {q2f:.6g} rad is not one of the robot's joint-2 angles [{allowed}] rad",
+            f"q2 = {q2f!r} rad is not one of the robot's joint-2 angles [{allowed}] rad (to "
+            f"within {Q2_TOL:g} rad)",
             value=q2,
             field="q2",
         )
@@ -358,14 +365,16 @@ class PieperIK:
         R = T[:, :3, :3]
         rot = (R[:, 0, 0], R[:, 0, 2], R[:, 1, 0], R[:, 1, 2], R[:, 2, 0], R[:, 2, 2])
         r = _hypot(pA[:, 0], pA[:, 1])
-        locked = r < _SHOULDER_LOCK_M
+        locked = r < self.shoulder_lock_m
         th1f = np.arctan2(pA[:, 1], pA[:, 0])
         with np.errstate(invalid="ignore", divide="ignore"):
             c1f, s1f = pA[:, 0] / r, pA[:, 1] / r
         if locked.any():  # the wrist centre on the joint-1 axis: q1 from the reference
             th1f[locked] = ref[locked, 0] + self.offsets[0]
             c1f[locked], s1f[locked] = np.cos(th1f[locked]), np.sin(th1f[locked])
-        shoulder_flag = np.where(r < SHOULDER_TOL_M, np.uint8(Singularity.SHOULDER), np.uint8(0))
+        shoulder_flag = np.where(
+            r < self.shoulder_tol_m, np.uint8(Singularity.SHOULDER), np.uint8(0)
+        )
         a_ref = ref[:, 4] + self.offsets[4]
         if np.all(a_ref == a_ref[0]):  # one reference (the default): scalars, no trig per pose
             a0 = float(a_ref[0])
@@ -453,7 +462,7 @@ def _shoulder(xp, ik: PieperIK, q2, th1, c1, s1, px, py, pz):
     far = D - (L3 + L4)
     close = abs(L3 - L4) - D
     excess = xp.maximum(xp.maximum(far, close), 0.0)
-    ok = excess <= REACH_TOL_M
+    ok = excess <= ik.reach_tol_m
     # sin(theta4) by Heron's formula: accurate for the stretched and folded arm
     heron = (
         (D + L3 + L4)

@@ -21,11 +21,8 @@ import math
 from typing import TYPE_CHECKING
 
 from longarm.ik.branches import (
-    _SHOULDER_LOCK_M,
     _TWO_PI,
     _WRIST_LOCK_SIN,
-    REACH_TOL_M,
-    SHOULDER_TOL_M,
     SINGULAR_SIN_TOL,
     IKFailure,
     Singularity,
@@ -58,6 +55,9 @@ class ScalarKernel:
         off = [float(x) for x in ik.offsets]
         self.off = off
         self.d1, self.L2, self.L3, self.L4, self.d7 = ik.d1, ik.L2, ik.L3, ik.L4, ik.d7
+        self.reach_tol_m = ik.reach_tol_m
+        self.shoulder_tol_m = ik.shoulder_tol_m
+        self.shoulder_lock_m = ik.shoulder_lock_m
         # the margin of PieperIK.solve's within-limits test, applied the same way
         self.lo = tuple(float(x) for x in ik.q_lower - 1e-12)
         self.hi = tuple(float(x) for x in ik.q_upper + 1e-12)
@@ -127,12 +127,12 @@ class ScalarKernel:
         (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz), _ = rows
         ax, ay, az = px - d7 * r02, py - d7 * r12, pz - d7 * r22
         r = sqrt(ax * ax + ay * ay)
-        if r < _SHOULDER_LOCK_M:
+        if r < self.shoulder_lock_m:
             th1f = ref0 + off0
             c1f, s1f = cos(th1f), sin(th1f)
         else:
             th1f, c1f, s1f = atan2(ay, ax), ax / r, ay / r
-        sflag = _F_SHOULDER if r < SHOULDER_TOL_M else 0
+        sflag = _F_SHOULDER if r < self.shoulder_tol_m else 0
         th2, L2c2, L2s2, q2_in = self.q2c[q2]
         # the FK's joint 2 (the stored q2 plus its offset: the same floats as th2 here)
         fk_c2, fk_s2 = L2 * cos(q2 + off1), L2 * sin(q2 + off1)
@@ -160,7 +160,7 @@ class ScalarKernel:
             if exc < 0.0:
                 exc = 0.0
             excess += (exc, exc, exc, exc)
-            if not exc <= REACH_TOL_M:
+            if not exc <= self.reach_tol_m:
                 q += _NAN7 * 4
                 valid += (False, False, False, False)
                 within += (False, False, False, False)

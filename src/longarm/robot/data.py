@@ -23,6 +23,7 @@ from longarm.errors import RobotDataError
 
 __all__ = [
     "DEFAULT_ROBOT_DIR",
+    "REFERENCE_REACH_M",
     "DHRow",
     "JointSpec",
     "LinkBody",
@@ -56,6 +57,9 @@ _LINK_NAMES = tuple(f"link{i}" for i in range(1, _N_JOINTS + 1))
 _PI_RE = re.compile(
     r"^\s*(?P<sign>[-+])?\s*(?:(?P<num>\d+(?:\.\d*)?)\s*\*\s*)?pi\s*(?:/\s*(?P<den>\d+(?:\.\d*)?))?\s*$"
 )
+#: The reach of the arm longarm's absolute distance thresholds were set for [m]: the built-in
+#: long arm's sum of DH lengths. Another robot's thresholds scale with its own reach.
+REFERENCE_REACH_M = 18.5
 #: An angle written as a multiple of pi: ``pi/6``, ``-2*pi/3``, ``pi``.
 PI_PATTERN = _PI_RE
 _SHAPES = {"box": ("width", "height"), "cylinder": ("radius",), "sphere": ("radius",)}
@@ -155,6 +159,17 @@ class RobotData:
     base_radius: float
     base_height: float
     base_mass: float
+
+    @property
+    def reach_m(self) -> float:
+        """The arm's size: the sum of its DH lengths |a| + |d| [m] (18.5 m for the long arm)."""
+        return float(sum(abs(r.a) + abs(r.d) for r in self.dh))
+
+    @property
+    def length_scale(self) -> float:
+        """:attr:`reach_m` over :data:`REFERENCE_REACH_M`: the factor that scales longarm's
+        absolute distance thresholds (set for the built-in arm) to this robot [1]."""
+        return self.reach_m / REFERENCE_REACH_M if self.reach_m > 0 else 1.0
 
     @property
     def q_lower(self) -> np.ndarray:

@@ -21,7 +21,7 @@ import numpy as np
 
 from longarm.errors import InputError
 from longarm.geometry.se3 import pose_error
-from longarm.ik.branches import SHOULDER_LOCK_M, WRIST_LOCK_SIN
+from longarm.ik.branches import WRIST_LOCK_SIN
 from longarm.ik.path_following import DEFAULT_MAX_STEP, IKPathResult, solve_path
 from longarm.robot.urdf import TOOL_FRAME
 from longarm.trajectory.rates import WristRates
@@ -186,7 +186,7 @@ def joint_rates(
             ddq[:, j] = x[col]
         inv_frobenius = rates.inverse_frobenius()
     p_wrist = np.stack(p[WRIST_JOINTS[0]], axis=1)
-    _free_angle_rates(arm, rates, q, p_wrist, samples, dq, ddq)
+    _free_angle_rates(arm, rates, q, p_wrist, samples, dq, ddq, solver.shoulder_lock_m)
     return JointRates(
         q=q,
         dq=dq,
@@ -242,14 +242,15 @@ def _free_angle_rates(
     samples: PathSamples,
     dq: np.ndarray,
     ddq: np.ndarray,
+    shoulder_lock_m: float,
 ) -> None:
     """At samples where the IK holds a free angle (|sin theta6| below
     :data:`~longarm.ik.branches.WRIST_LOCK_SIN`: q5; the wrist centre within
-    :data:`~longarm.ik.branches.SHOULDER_LOCK_M` of the joint-1 axis: q1), its rate is zero and the other joints solve
+    the IK's ``shoulder_lock_m`` of the joint-1 axis: q1), its rate is zero and the other joints solve
     the twist by least squares (the system is consistent there); dq, ddq are fixed in place."""
     off6 = arm.robot_data.dh_array[5, 0]
     wrist = np.abs(np.sin(q[:, 5] + off6)) < WRIST_LOCK_SIN
-    shoulder = np.hypot(p_wrist[:, 0], p_wrist[:, 1]) < SHOULDER_LOCK_M
+    shoulder = np.hypot(p_wrist[:, 0], p_wrist[:, 1]) < shoulder_lock_m
     rows = np.flatnonzero(wrist | shoulder)
     if rows.size == 0:
         return

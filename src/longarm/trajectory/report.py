@@ -41,9 +41,6 @@ CLOSE_M = 0.5
 #: J mixes [m/rad] and [1] entries; for the built-in arm its largest singular values are
 #: ~10 m/rad.
 SIGMA_MIN_WARN = 0.05
-#: The reach these absolute thresholds (CLOSE_M, SIGMA_MIN_WARN) were set for: the built-in
-#: arm's sum of DH lengths |a| + |d| [m]. Another arm's thresholds scale with its own reach.
-REFERENCE_REACH_M = 18.5
 #: A joint beyond its position limit by more than this is outside it [rad] (rounding).
 POSITION_TOL = 1e-12
 #: A joint "spins up" near a singularity when its peak speed there exceeds this many times its
@@ -366,10 +363,9 @@ def _angle_to_singular(theta: np.ndarray) -> np.ndarray:
 
 
 def length_scale(robot: RobotData) -> float:
-    """The robot's reach over :data:`REFERENCE_REACH_M` (1.0 for the built-in arm): the factor
+    """The robot's reach over the built-in arm's (:attr:`RobotData.length_scale`): the factor
     that scales the absolute distance thresholds [1]."""
-    reach = float(sum(abs(r.a) + abs(r.d) for r in robot.dh))
-    return reach / REFERENCE_REACH_M if reach > 0 else 1.0
+    return robot.length_scale
 
 
 def windows(t: np.ndarray, mask: np.ndarray) -> tuple[tuple[float, float], ...]:
