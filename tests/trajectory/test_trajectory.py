@@ -137,8 +137,16 @@ def test_time_scale_factor_closed_form():
     ) == pytest.approx(2.0)
 
 
-def test_free_joints_exclude_joint_2():
-    assert FREE_JOINTS == (0, 2, 3, 4, 5, 6)
+def test_the_rates_solve_the_jacobian_of_every_joint_but_joint_2(arm, smooth_trajectory):
+    """The 6x6 Jacobian the rates invert is the full TCP Jacobian without joint 2's column, and
+    J dq reproduces the path's twist: joint 2 contributes nothing."""
+    tr = smooth_trajectory
+    k = np.arange(0, tr.t.shape[0], 997)
+    J_full = arm.jacobian(tr.q[k])
+    np.testing.assert_allclose(tr.jacobian[k], J_full[:, :, list(FREE_JOINTS)], atol=1e-12)
+    assert 1 not in FREE_JOINTS and len(FREE_JOINTS) == 6
+    twist = np.concatenate([tr.samples.velocity[k], tr.samples.angular_velocity[k]], axis=1)
+    np.testing.assert_allclose(np.einsum("nij,nj->ni", J_full, tr.dq[k]), twist, atol=1e-10)
 
 
 def test_too_few_samples(arm):

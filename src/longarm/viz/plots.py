@@ -25,7 +25,7 @@ if TYPE_CHECKING:
 
     from longarm.trajectory.joint_trajectory import JointTrajectory
 
-__all__ = ["FIGURES", "figure", "spin_note", "write_figures"]
+__all__ = ["FIGURES", "figure", "retime_figure", "spin_note", "write_figures"]
 
 _JOINT_COLOURS = (
     "tab:blue",
@@ -264,3 +264,29 @@ def write_figures(tr: JointTrajectory, out_dir: str | Path, *, progress=None) ->
         if progress is not None:
             progress.update()
     return paths
+
+
+def retime_figure(
+    before: JointTrajectory, after: JointTrajectory, joints: tuple[int, ...] = (5, 7)
+) -> Figure:
+    """The speeds of ``joints`` (1-based) along the path's own timing and re-timed, each with
+    its velocity limit dashed, on one time axis [s] (the re-timed one is longer or shorter)."""
+    fig = _new_figure((8.0, 5.0))
+    axes = fig.subplots(2, 1, sharex=True)
+    lim = before.report.velocity_limits
+    for ax, tr, title in (
+        (axes[0], before, f"the path's own timing ({before.t[-1]:.3g} s)"),
+        (axes[1], after, f"re-timed within every limit ({after.t[-1]:.3g} s)"),
+    ):
+        for j in joints:
+            colour = _JOINT_COLOURS[(j - 1) % 7]
+            ax.plot(tr.t, tr.dq[:, j - 1], color=colour, lw=1.2, label=f"dq{j}")
+            ax.axhline(lim[j - 1], color=colour, ls="--", lw=0.8)
+            ax.axhline(-lim[j - 1], color=colour, ls="--", lw=0.8)
+        top = float(np.max(np.abs(tr.dq[:, [j - 1 for j in joints]])))
+        if top > SPIKE_FACTOR * float(np.max(lim)):
+            ax.set_yscale("symlog", linthresh=float(np.max(lim)))
+        ax.set(title=title, ylabel="[rad/s]")
+        ax.legend(fontsize=8, loc="lower left")
+    axes[1].set_xlabel("t [s]")
+    return fig
