@@ -116,3 +116,28 @@ def test_vibration_command_forwards_its_options(capsys):
     out = capsys.readouterr().out
     assert "quartic B-spline (paper)" in out and "linear + parabolic blends" in out
     assert "cubic B-spline " not in out
+
+
+def test_plan_with_a_q2_that_cannot_follow_the_path_says_why(tmp_path, capsys):
+    from longarm.cli.main import main
+
+    code = main(["plan", "--q2", "pi/6", "--out", str(tmp_path / "o"), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in err
+    assert "no continuous motion exists with q2 = 0.523599 rad" in err
+    assert "front branch is out of reach from t = 4.195 s" in err
+    assert "back branch is out of reach from t = 9.576 s" in err
+    assert "q2 = 0 rad" in err and not (tmp_path / "o").exists()
+
+
+def test_plan_retime_from_the_command_line(tmp_path, capsys):
+    import json
+
+    from longarm.cli.main import main
+
+    out = tmp_path / "o"
+    code = main(["plan", "--retime", "--orientation", "so3", "--no-plots", "--out", str(out)])
+    text = capsys.readouterr().out
+    assert code == 0 and "--retime: the fastest timing" in text and "feasible:" in text
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["feasible"] is True and summary["retimed"] is True

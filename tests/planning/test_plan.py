@@ -242,3 +242,40 @@ def test_cli_plan_reads_a_waypoints_file(tmp_path, capsys):
     )
     summary = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert summary["settings"]["through"] is True and summary["settings"]["duration"] == 8.0
+
+
+def test_plan_refines_a_fast_near_singular_pass(arm):
+    """At 1 ms the paper's path in 1.2 s moves joint 7 by 0.23 rad per sample near the wrist
+    singularity: the plan refines the IK there instead of refusing."""
+    from longarm.planning.plan import PlanSettings, plan
+
+    result = plan(settings=PlanSettings(duration=1.2), arm=arm)
+    assert result.trajectory.q.shape == (1201, 7) and result.trajectory.report.tcp_error_m < 1e-12
+
+
+def test_plan_retime_writes_path_time_and_jerk(tmp_path, arm):
+    import json
+
+    from longarm.planning.plan import CSV_COLUMNS, PlanSettings, plan, write_outputs
+
+    result = plan(settings=PlanSettings(orientation="so3", retime=True), arm=arm)
+    write_outputs(result, tmp_path / "out", plots=False)
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["feasible"] is True and summary["violations"] == []
+    assert summary["duration_s"] == pytest.approx(result.trajectory.t[-1])
+    table = np.loadtxt(tmp_path / "out" / "trajectory.csv", delimiter=",", skiprows=1)
+    cols = list(CSV_COLUMNS)
+    assert cols[-8:] == ["s"] + [f"dddq{j}" for j in range(1, 8)]
+    s = table[:, cols.index("s")]
+    assert s[0] == 0.0 and s[-1] == pytest.approx(12.0) and np.all(np.diff(s) >= 0)
+    npz = np.load(tmp_path / "out" / "trajectory.npz")
+    np.testing.assert_array_equal(npz["s"], result.trajectory.path_time)
+    np.testing.assert_array_equal(npz["dddq"], result.trajectory.dddq)
+
+
+def test_retime_and_fit_limits_are_one_or_the_other(arm):
+    from longarm import InputError
+    from longarm.planning.plan import PlanSettings, plan
+
+    with pytest.raises(InputError, match="choose one"):
+        plan(settings=PlanSettings(retime=True, fit_limits=True), arm=arm)

@@ -91,11 +91,28 @@ def test_no_continuous_motion_names_families_times_and_the_working_q2(arm):
         arm.retime(path, np.pi / 6)
     msg = str(e.value)
     assert (
-        "every front branch is out of reach from t = 4.2" in msg and "inside the folded arm" in msg
+        "every front branch is out of reach from t = 4.195 s" in msg
+        and "inside the folded arm" in msg
     )
-    assert "every back branch" in msg and "m outside" in msg and "q2 = 0 rad" in msg
+    assert (
+        "every back branch is out of reach from t = 9.576 s" in msg
+        and "m outside" in msg
+        and "q2 = 0 rad" in msg
+    )
 
 
 def test_bad_dt_is_refused(arm, so3_path):
     with pytest.raises(InputError, match="dt must be a positive time step"):
         arm.retime(so3_path, 0.0, dt=0.0)
+
+
+def test_crane_move_on_the_joint1_axis_retimes_within_limits(arm):
+    """Tool pointing down above the column: q1 is free all along (its rate 0), and the
+    re-timing is finite, feasible and rest to rest."""
+    from longarm import Waypoint
+
+    down = [0.0, 1.0, 0.0, 0.0]
+    path = BSplinePath([Waypoint([0.0, 0.0, 8.0], down), Waypoint([0.0, 0.0, 11.0], down)], 10.0)
+    tr = arm.retime(path, 0.0)
+    assert tr.report.feasible and np.all(tr.dq[:, 0] == 0.0) and np.all(np.isfinite(tr.dddq))
+    assert tr.t[-1] < path.duration

@@ -239,3 +239,19 @@ def test_path_on_the_wrist_singularity_has_rates_that_are_derivatives(arm, orien
     tr = arm.joint_trajectory(path.sample(1e-3), 0.0, q_start=q0)
     assert np.all(tr.dq[:, 4] == 0.0)
     assert _fd_mismatch(tr).max() < FD_SINGULAR_PATH_TOL
+
+
+def test_a_fast_near_singular_pass_is_refined_not_refused(arm):
+    """The paper's path in 1.2 s: at 1 ms the wrist joints move 0.23 rad between samples near
+    the singularity. Given the path, the IK follows it on locally refined samples, and the
+    trajectory at 1 ms is the one a 0.1 ms sampling gives."""
+    from longarm import PathContinuityError
+
+    path = BSplinePath(paper_waypoints(), duration=1.2)
+    samples = path.sample(1e-3)
+    with pytest.raises(PathContinuityError, match="moves joint 7 by 0.23"):
+        arm.joint_trajectory(samples, 0.0)
+    tr = arm.joint_trajectory(samples, 0.0, path=path)
+    fine = arm.joint_trajectory(path.sample(1e-4), 0.0)
+    np.testing.assert_allclose(tr.q, fine.q[::10], atol=1e-12)
+    assert tr.report.tcp_error_m < FK_TOL_M

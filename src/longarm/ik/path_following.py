@@ -14,6 +14,7 @@ travel.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -26,7 +27,13 @@ from longarm.ik.pieper import BRANCH_LABELS, Singularity, branch_index, wrap_ang
 if TYPE_CHECKING:
     from longarm.ik.pieper import PieperIK
 
-__all__ = ["DEFAULT_MAX_STEP", "IKPathResult", "solve_path"]
+__all__ = [
+    "DEFAULT_MAX_STEP",
+    "FAMILY_SWITCH_STEP",
+    "IKPathResult",
+    "solve_path",
+    "solve_path_refined",
+]
 
 #: Largest single-joint move allowed between consecutive samples [rad]. At 1 kHz this is far
 #: above any real joint speed (0.2 rad per ms = 200 rad/s) and far below a branch jump.
@@ -249,3 +256,77 @@ def solve_path(
     )
     sing = np.take_along_axis(flags, chosen[:, None], axis=1)[:, 0]
     return IKPathResult(q=path, branch=chosen, singularity=sing, step=step, switches=switches)
+
+
+#: A step this large between samples is a jump between shoulder families, not motion [rad].
+FAMILY_SWITCH_STEP = 3.0
+#: Smallest interval of path time that refinement splits [s]: a jump that persists below it is
+#: an exact singular crossing (a self-motion of the free joint, the tool standing still).
+MIN_REFINE_INTERVAL = 1e-9
+#: Most rounds of refinement.
+MAX_REFINE = 40
+
+
+def solve_path_refined(
+    ik: PieperIK,
+    poses_at: Callable[[np.ndarray], np.ndarray],
+    t: np.ndarray,
+    q2: float,
+    q_start: np.ndarray | str | None = None,
+    *,
+    max_step: float = DEFAULT_MAX_STEP,
+) -> tuple[np.ndarray, np.ndarray, IKPathResult]:
+    """:func:`solve_path` at the times ``t`` (N,) [s] of a path, refined locally: where a joint
+    would move more than ``max_step`` between two samples (a near-singular passage), samples
+    are inserted there (``poses_at(times) -> (M, 4, 4)`` gives the path's poses) until every
+    step is below it.
+
+    Returns ``(grid, asked, path)``: the refined times, a mask of the samples of ``t`` among
+    them, and the IK path on the refined grid.
+
+    Raises:
+        PathContinuityError: a jump persists down to :data:`MIN_REFINE_INTERVAL` (an exact
+            singular crossing) or is a switch of shoulder family; names the time.
+        UnreachableError: a pose out of reach (from the IK).
+    """
+    grid = np.asarray(t, dtype=np.float64)
+    asked = np.ones(grid.shape[0], dtype=bool)  # False for the samples refinement inserts
+    for _ in range(MAX_REFINE + 1):
+        T = poses_at(grid)
+        try:
+            path = solve_path(ik, T, q2, q_start, max_step=FAMILY_SWITCH_STEP)
+        except PathContinuityError as exc:
+            k = exc.sample
+            a = grid[k - 1] if k > 0 else grid[0]
+            raise PathContinuityError(
+                f"at path time {a:.9g} s the joint path would jump by {exc.step:.4g} rad "
+                f"(joint {exc.joint}): no continuous motion follows the path there",
+                sample=exc.sample,
+                joint=exc.joint,
+                step=exc.step,
+            ) from None
+        big = [k for k in np.flatnonzero(path.step > max_step).tolist() if k > 0]
+        if not big:
+            return grid, asked, path
+        pieces, masks, start = [], [], 0
+        for k in big:
+            a, b = grid[k - 1], grid[k]
+            if b - a < MIN_REFINE_INTERVAL:
+                j = int(np.argmax(np.abs(path.q[k] - path.q[k - 1])))
+                raise PathContinuityError(
+                    f"the path crosses a singularity exactly near path time {a:.9g} s: joint "
+                    f"{j + 1} turns by {path.step[k]:.4g} rad while the tool does not move (a "
+                    "self-motion longarm does not plan yet); move a waypoint off the singularity",
+                    sample=int(k),
+                    joint=j + 1,
+                    step=float(path.step[k]),
+                )
+            m = min(int(np.ceil(path.step[k] / max_step)) * 2, 64)
+            pieces += [grid[start:k], np.linspace(a, b, m + 1)[1:-1]]
+            masks += [asked[start:k], np.zeros(m - 1, dtype=bool)]
+            start = k
+        grid = np.concatenate([*pieces, grid[start:]])
+        asked = np.concatenate([*masks, asked[start:]])
+    raise PathContinuityError(  # pragma: no cover - refinement limit
+        "the joint path jumps in too many places to refine", sample=0, joint=0, step=0.0
+    )

@@ -15,15 +15,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from longarm.errors import LongArmError
-from longarm.ik.path_following import solve_path
+from longarm.ik.path_following import FAMILY_SWITCH_STEP, solve_path
 from longarm.ik.pieper import PieperIK
 from longarm.kinematics.model import ArmModel
 
 __all__ = ["FamilyReach", "Reachability", "explain_unreachable", "reachability"]
 
 FAMILIES = ("front", "back")
-#: A step this large between samples is a jump between shoulder families, not motion [rad].
-FAMILY_SWITCH_STEP = 3.0
 
 
 @dataclass(frozen=True)

@@ -14,9 +14,10 @@ import numpy as np
 from longarm.ik.path_following import DEFAULT_MAX_STEP, IKPathResult, solve_path
 from longarm.ik.pieper import IKResult, PieperIK
 from longarm.kinematics.model import ArmModel
+from longarm.path.samples import ToolPath
 from longarm.path.tool_path import PathSamples
 from longarm.trajectory.joint_trajectory import JointTrajectory, joint_trajectory
-from longarm.trajectory.retime import ToolPathLike, retime
+from longarm.trajectory.retime import retime
 
 __all__ = ["LongArm"]
 
@@ -120,16 +121,19 @@ class LongArm(ArmModel):
         q_start: np.ndarray | str | None = None,
         *,
         max_step: float | None = None,
+        path: ToolPath | None = None,
     ) -> JointTrajectory:
-        """Joint trajectory (t, q, dq, ddq, dddq and a report) along a sampled tool path.
-
-        See :func:`longarm.trajectory.joint_trajectory.joint_trajectory`.
+        """Joint trajectory (t, q, dq, ddq, dddq and a report) along a sampled tool path; with
+        ``path`` (the path the samples come from) near-singular passages are refined instead
+        of failing. See :func:`longarm.trajectory.joint_trajectory.joint_trajectory`.
         """
-        return joint_trajectory(self, self.ik_solver, samples, q2, q_start, max_step=max_step)
+        return joint_trajectory(
+            self, self.ik_solver, samples, q2, q_start, max_step=max_step, path=path
+        )
 
     def retime(
         self,
-        path: ToolPathLike,
+        path: ToolPath,
         q2: float,
         *,
         dt: float = 1e-3,

@@ -25,6 +25,7 @@ import numpy as np
 
 from longarm._util.io import atomic_dir, atomic_write, atomic_write_text, check_output_dir
 from longarm.errors import InputError, PathContinuityError, UnreachableError
+from longarm.ik.reachability import explain_unreachable
 from longarm.path.tool_path import BSplinePath
 from longarm.path.waypoints import Waypoint, WaypointsFile, paper_waypoints
 from longarm.planning.arm import LongArm
@@ -325,15 +326,18 @@ def _plan_once(arm: LongArm, wps: tuple[Waypoint, ...], s: PlanSettings) -> Plan
         )
     samples = path.sample(dt=s.dt)
     try:
-        tr = arm.joint_trajectory(samples, s.q2)
-    except PathContinuityError as exc:
-        raise PathContinuityError(
-            f"at t = {samples.t[exc.sample]:.3f} s: {exc}",
-            sample=exc.sample,
-            joint=exc.joint,
-            step=exc.step,
-        ) from None
-    except UnreachableError as exc:
+        tr = arm.joint_trajectory(samples, s.q2, path=path)
+    except (PathContinuityError, UnreachableError) as exc:
+        why = explain_unreachable(arm, arm.ik_solver, samples.T_world_tool, samples.t, s.q2)
+        if why is not None:  # no shoulder family follows the whole path: say which, when
+            raise UnreachableError(why, value=s.q2, field="q2") from None
+        if isinstance(exc, PathContinuityError):
+            raise PathContinuityError(
+                f"at t = {samples.t[exc.sample]:.3f} s: {exc}",
+                sample=exc.sample,
+                joint=exc.joint,
+                step=exc.step,
+            ) from None
         k = exc.value if isinstance(exc.value, int) else None
         when = f"at t = {samples.t[k]:.3f} s: " if k is not None else ""
         raise UnreachableError(f"{when}{exc}", value=exc.value, field=exc.field) from None

@@ -22,7 +22,12 @@ import numpy as np
 from longarm.errors import InputError
 from longarm.geometry.se3 import pose_error
 from longarm.ik.branches import WRIST_LOCK_SIN
-from longarm.ik.path_following import DEFAULT_MAX_STEP, IKPathResult, solve_path
+from longarm.ik.path_following import (
+    DEFAULT_MAX_STEP,
+    IKPathResult,
+    solve_path,
+    solve_path_refined,
+)
 from longarm.robot.urdf import TOOL_FRAME
 from longarm.trajectory.rates import WristRates
 from longarm.trajectory.report import (
@@ -39,6 +44,7 @@ from longarm.trajectory.report import (
 if TYPE_CHECKING:
     from longarm.ik.pieper import PieperIK
     from longarm.kinematics.model import ArmModel
+    from longarm.path.samples import ToolPath
     from longarm.path.tool_path import PathSamples
 
 __all__ = [
@@ -50,6 +56,7 @@ __all__ = [
     "JointTrajectory",
     "joint_rates",
     "joint_trajectory",
+    "take_path",
     "take_samples",
     "trajectory_report",
 ]
@@ -196,6 +203,27 @@ def joint_rates(
         T_world_tool=kin.T_world_tool(),
         inverse_frobenius=inv_frobenius,
         p_wrist=p_wrist,
+    )
+
+
+def take_path(path: IKPathResult, idx: np.ndarray) -> IKPathResult:
+    """The samples ``idx`` (sorted indices) of an IK path; a branch switch between two kept
+    samples is kept at the later one. ``step`` is recomputed between the kept samples."""
+    idx = np.asarray(idx)
+    switches = tuple(
+        (int(np.searchsorted(idx, k)), a, b) for k, a, b in path.switches if idx[0] < k <= idx[-1]
+    )
+    q = path.q[idx]
+    step = np.zeros(idx.shape[0])
+    step[1:] = np.abs(np.diff(q, axis=0)).max(axis=1)
+    step[0] = path.step[idx[0]]
+    return IKPathResult(
+        q=q,
+        branch=path.branch[idx],
+        singularity=path.singularity[idx],
+        step=step,
+        switches=switches,
+        labels=path.labels,
     )
 
 
@@ -347,6 +375,7 @@ def joint_trajectory(
     q_start: np.ndarray | str | None = None,
     *,
     max_step: float | None = None,
+    path: ToolPath | None = None,
 ) -> JointTrajectory:
     """Joint positions, velocities, accelerations and jerks along a sampled tool path.
 
@@ -359,6 +388,9 @@ def joint_trajectory(
             :func:`longarm.ik.path_following.solve_path`).
         max_step: largest single-joint move between samples [rad]; default
             ``max(0.2, min(1, MAX_JOINT_RATE * dt))``.
+        path: the tool path the samples come from (``path.at(t)``): where a near-singular
+            passage moves a joint more than ``max_step`` between two samples, the IK path is
+            refined there with more samples of the path instead of failing.
 
     Raises:
         UnreachableError, PathContinuityError: from the IK, naming the sample.
@@ -374,7 +406,13 @@ def joint_trajectory(
         )
     if max_step is None:  # a jump guard that follows the sampling: see MAX_JOINT_RATE
         max_step = max(DEFAULT_MAX_STEP, min(1.0, MAX_JOINT_RATE * float(np.max(np.diff(t)))))
-    jr = joint_rates(arm, solver, samples, q2, q_start, max_step=max_step)
+    ik_path = None
+    if path is not None:
+        _, asked, fine = solve_path_refined(
+            solver, lambda times: path.at(times).T_world_tool, t, q2, q_start, max_step=max_step
+        )
+        ik_path = take_path(fine, np.flatnonzero(asked))
+    jr = joint_rates(arm, solver, samples, q2, q_start, max_step=max_step, ik_path=ik_path)
     dddq = np.gradient(jr.ddq, t, axis=0, edge_order=2)
     report = trajectory_report(arm, t, jr, jr.dq, jr.ddq, dddq, samples.T_world_tool)
     return JointTrajectory(

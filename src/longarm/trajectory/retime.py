@@ -21,13 +21,13 @@ much (:func:`longarm.ik.reachability.explain_unreachable`).
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from longarm.errors import InputError, LongArmError, PathContinuityError, UnreachableError
-from longarm.ik.path_following import IKPathResult, solve_path
-from longarm.ik.reachability import FAMILY_SWITCH_STEP, explain_unreachable
+from longarm.errors import InputError, LongArmError, UnreachableError
+from longarm.ik.path_following import FAMILY_SWITCH_STEP, solve_path_refined
+from longarm.ik.reachability import explain_unreachable
 from longarm.trajectory.joint_trajectory import (
     FREE_JOINTS,
     JointRates,
@@ -41,7 +41,7 @@ from longarm.trajectory.timing import TimingLaw, retime_joint_path
 if TYPE_CHECKING:
     from longarm.ik.pieper import PieperIK
     from longarm.kinematics.model import ArmModel
-    from longarm.path.samples import PathSamples
+    from longarm.path.samples import ToolPath
 
 __all__ = ["THIRD_DERIVATIVE_STEP", "PathGeometry", "choose_start", "retime"]
 
@@ -53,23 +53,12 @@ THIRD_DERIVATIVE_STEP = 1e-5
 #: difference of step THIRD_DERIVATIVE_STEP.
 DENSE_SPACING = 0.05
 #: Largest joint move between the IK samples of the geometry [rad]; a larger one is refined by
-#: inserting samples between the two (near-singular passages), at most :data:`MAX_REFINE` times.
+#: inserting samples between the two (near-singular passages).
 GEOMETRY_MAX_STEP = 0.05
-MAX_REFINE = 40
-#: Smallest interval of path time that refinement splits [s]: a jump that persists below it is
-#: an exact singular crossing.
-MIN_REFINE_INTERVAL = 1e-9
 #: Path-time step of the branch survey [s] (refined locally where it must be).
 SURVEY_DT = 1e-2
-
-
-class ToolPathLike(Protocol):
-    """What the re-timing needs of a path (:class:`longarm.path.ToolPath`)."""
-
-    @property
-    def duration(self) -> float: ...
-
-    def at(self, t: np.ndarray) -> PathSamples: ...
+#: Path-time step of the explanation when no branch follows the path [s].
+EXPLAIN_DT = 1e-3
 
 
 class PathGeometry:
@@ -80,7 +69,7 @@ class PathGeometry:
         self,
         arm: ArmModel,
         solver: PieperIK,
-        path: ToolPathLike,
+        path: ToolPath,
         q2: float,
         q_start: np.ndarray | str | None,
     ) -> None:
@@ -89,66 +78,19 @@ class PathGeometry:
         self.last: tuple[np.ndarray, JointRates] | None = None
         self.calls = 0
 
-    def _grid(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, PathSamples, IKPathResult]:
-        """The path times s refined where a joint would move more than
-        :data:`GEOMETRY_MAX_STEP` between two samples (near-singular passages), with a mask of
-        the samples asked for, the path samples and the IK path on them."""
-        grid = s
-        asked = np.ones(s.shape[0], dtype=bool)  # False for the samples refinement inserts
-        for _ in range(MAX_REFINE + 1):
-            samples = self.path.at(grid)
-            try:
-                ik = solve_path(
-                    self.solver,
-                    samples.T_world_tool,
-                    self.q2,
-                    self.q_start,
-                    max_step=FAMILY_SWITCH_STEP,
-                )
-            except PathContinuityError as exc:
-                k = exc.sample
-                a = grid[k - 1] if k > 0 else grid[0]
-                raise PathContinuityError(
-                    f"the path crosses a singularity exactly near path time {a:.9g} s: joint "
-                    f"{exc.joint} would turn by {exc.step:.4g} rad while the tool does not move "
-                    "(a self-motion the re-timing does not plan yet); move a waypoint off the "
-                    "singularity",
-                    sample=exc.sample,
-                    joint=exc.joint,
-                    step=exc.step,
-                ) from None
-            big = np.flatnonzero(ik.step > GEOMETRY_MAX_STEP)
-            big = big[big > 0]
-            if big.size == 0:
-                return grid, asked, samples, ik
-            pieces, masks, start = [], [], 0
-            for k in big.tolist():
-                a, b = grid[k - 1], grid[k]
-                if b - a < MIN_REFINE_INTERVAL:
-                    raise PathContinuityError(
-                        f"the path crosses a singularity exactly near path time {a:.9g} s: a "
-                        f"joint turns by {ik.step[k]:.4g} rad while the tool does not move (a "
-                        "self-motion the re-timing does not plan yet); move a waypoint off "
-                        "the singularity",
-                        sample=int(k),
-                        joint=0,
-                        step=float(ik.step[k]),
-                    )
-                m = min(int(np.ceil(ik.step[k] / GEOMETRY_MAX_STEP)) * 2, 64)
-                pieces += [grid[start:k], np.linspace(a, b, m + 1)[1:-1]]
-                masks += [asked[start:k], np.zeros(m - 1, dtype=bool)]
-                start = k
-            grid = np.concatenate([*pieces, grid[start:]])
-            asked = np.concatenate([*masks, asked[start:]])
-        raise PathContinuityError(  # pragma: no cover - refinement limit
-            "the joint path jumps in too many places to refine", sample=0, joint=0, step=0.0
-        )
-
     def rates(self, s: np.ndarray) -> JointRates:
         """q, q', q'' (path-time derivatives) at sorted path times, refining locally where a
         joint would move more than :data:`GEOMETRY_MAX_STEP` between two of them."""
         s = np.asarray(s, dtype=np.float64)
-        _, asked, samples, ik = self._grid(s)
+        grid, asked, ik = solve_path_refined(
+            self.solver,
+            lambda times: self.path.at(times).T_world_tool,
+            s,
+            self.q2,
+            self.q_start,
+            max_step=GEOMETRY_MAX_STEP,
+        )
+        samples = self.path.at(grid)
         jr = joint_rates(
             self.arm,
             self.solver,
@@ -190,7 +132,7 @@ class PathGeometry:
 
 
 def choose_start(
-    arm: ArmModel, solver: PieperIK, path: ToolPathLike, q2: float
+    arm: ArmModel, solver: PieperIK, path: ToolPath, q2: float
 ) -> tuple[str, tuple[str, ...]]:
     """The start branch that keeps the whole path within the position limits, fastest first.
 
@@ -224,8 +166,8 @@ def choose_start(
         cost = float(np.sum(ds * np.max(np.abs(jr.dq[1:]) / vel, axis=1)))
         scored.append((excess > 1e-12, excess, cost, label))
     if not scored:
-        T = path.at(s).T_world_tool
-        why = explain_unreachable(arm, solver, T, s, q2)
+        fine = path.sample(EXPLAIN_DT)  # the times in the explanation to the millisecond
+        why = explain_unreachable(arm, solver, fine.T_world_tool, fine.t, q2)
         raise UnreachableError(
             why or "no IK branch at the first pose can follow the whole path",
             value=q2,
@@ -250,7 +192,7 @@ def choose_start(
 def retime(
     arm: ArmModel,
     solver: PieperIK,
-    path: ToolPathLike,
+    path: ToolPath,
     q2: float,
     *,
     dt: float = 1e-3,
