@@ -249,7 +249,7 @@ def test_a_fast_near_singular_pass_is_refined_not_refused(arm):
 
     path = BSplinePath(paper_waypoints(), duration=1.2)
     samples = path.sample(1e-3)
-    with pytest.raises(PathContinuityError, match="moves joint 7 by 0.23"):
+    with pytest.raises(PathContinuityError, match=r"moves joint 7 by 0\.23"):
         arm.joint_trajectory(samples, 0.0)
     tr = arm.joint_trajectory(samples, 0.0, path=path)
     fine = arm.joint_trajectory(path.sample(1e-4), 0.0)
