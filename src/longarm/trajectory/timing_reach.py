@@ -109,13 +109,23 @@ def _backward(A: np.ndarray, B: np.ndarray, a: np.ndarray, cap: np.ndarray) -> n
 
 def _pair_caps(A: np.ndarray, B: np.ndarray, a: np.ndarray) -> np.ndarray:
     """(N-1,) largest x for which the lower bounds on y (rows j) stay below the upper bounds on
-    y (the opposite rows m): ``x (A_j |B_m| - A_m |B_j|) <= a_m |B_j| + a_j |B_m|``."""
-    Bn = np.abs(B)
-    coef = A[:, :, None] * Bn[:, None, :] - A[:, None, :] * Bn[:, :, None]
-    rhs = a[:, None, :] * Bn[:, :, None] + a[:, :, None] * Bn[:, None, :]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        c = np.where(coef > 0, rhs / np.where(coef > 0, coef, 1.0), _BIG)
-    return np.min(c.reshape(c.shape[0], -1), axis=1)
+    y (the opposite rows m): ``x (A_j |B_m| - A_m |B_j|) <= a_m |B_j| + a_j |B_m|``.
+
+    The right side is symmetric in (j, m) and the coefficient antisymmetric, so each unordered
+    pair binds through the orientation with the positive coefficient: ``x <= rhs / |coef|``.
+    Rows are processed one at a time on contiguous (rows, stages) arrays.
+    """
+    At = np.ascontiguousarray(A.T)
+    Bt = np.ascontiguousarray(np.abs(B).T)
+    at = np.ascontiguousarray(a.T)
+    best = np.full(At.shape[1], _BIG)
+    for j in range(At.shape[0] - 1):
+        coef = np.abs(At[j] * Bt[j + 1 :] - At[j + 1 :] * Bt[j])
+        rhs = at[j + 1 :] * Bt[j] + at[j] * Bt[j + 1 :]
+        c = np.full(coef.shape, _BIG)
+        np.divide(rhs, coef, out=c, where=coef > 0)
+        np.minimum(best, c.min(axis=0), out=best)
+    return best
 
 
 def _suffix_scan(C: np.ndarray, b: np.ndarray, m: np.ndarray) -> np.ndarray:
