@@ -19,7 +19,9 @@ from longarm.errors import (
 from longarm.geometry.se3 import pose_error
 from longarm.ik.path_following import IKPathResult
 from longarm.ik.pieper import BRANCH_LABELS, IKFailure, IKResult, Singularity
-from longarm.path.tool_path import BSplinePath, PathSamples
+from longarm.path.lspb import LSPBPath
+from longarm.path.samples import PathSamples, ToolPath
+from longarm.path.tool_path import BSplinePath
 from longarm.path.waypoints import (
     Waypoint,
     WaypointsFile,
@@ -48,6 +50,7 @@ __all__ = [
     "JointLimitError",
     "JointSpec",
     "JointTrajectory",
+    "LSPBPath",
     "LimitViolation",
     "LinkBody",
     "LongArm",
@@ -58,6 +61,7 @@ __all__ = [
     "RobotDataError",
     "SingularApproach",
     "Singularity",
+    "ToolPath",
     "TrajectoryReport",
     "UnreachableError",
     "Waypoint",
