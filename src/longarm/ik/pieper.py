@@ -29,6 +29,7 @@ import numpy as np
 
 from longarm._util.checks import ORTHONORMAL_TOL, as_batch, as_transform
 from longarm.errors import InputError, RobotDataError, UnreachableError
+from longarm.ik import jit as _jit
 from longarm.ik.residual import fk_residual
 
 if TYPE_CHECKING:
@@ -104,6 +105,24 @@ class IKResult:
         self = object.__new__(cls)
         object.__setattr__(self, "q2", q2)
         object.__setattr__(self, "_pending", (single, lists))
+        return self
+
+    @classmethod
+    def _of(cls, q2, q, res_m, res_r, excess, u) -> IKResult:
+        """A result from the compiled kernels' arrays (``u``: valid, reason, singularity,
+        within_limits as uint8 rows, see :mod:`longarm.ik.jit`)."""
+        self = object.__new__(cls)
+        self.__dict__.update(
+            q=q,
+            valid=u[..., 0, :].view(bool),
+            reason=u[..., 1, :],
+            singularity=u[..., 2, :],
+            within_limits=u[..., 3, :].view(bool),
+            residual_m=res_m,
+            residual_rad=res_r,
+            reach_excess_m=excess,
+            q2=q2,
+        )
         return self
 
     def __getattr__(self, name: str):
@@ -191,6 +210,7 @@ class PieperIK:
 
         self._scalar = ScalarKernel(self)
         self._q2_canonical = {a: a for a in self.joint2_angles}
+        self._jit_c = _jit.constants(self)  # the compiled kernels' constants (ik.jit)
 
     def check_q2(self, q2: float) -> float:
         """The robot's joint-2 angle within :data:`~longarm.ik.branches.Q2_TOL` of ``q2`` [rad]
@@ -234,6 +254,20 @@ class PieperIK:
             and (on_unreachable == "raise" or on_unreachable == "nan")
         ):
             q2c = self._q2_canonical.get(q2)
+            jk = _jit.kernels()
+            if q2c is not None and jk is not None:  # compiled (ik.jit)
+                out = self._jit_one(jk, T_world_tool, q2c, 0.0, 0.0, enforce_limits, residual)
+                if out is not None:
+                    if on_unreachable == "raise" and not out.valid.any():
+                        raise self._unreachable(
+                            0,
+                            T_world_tool[None],
+                            out.reason[None],
+                            out.reach_excess_m[None],
+                            True,
+                            enforce_limits,
+                        )
+                    return out
             rows = T_world_tool.tolist()
             if q2c is not None and self._scalar.accept(rows, ORTHONORMAL_TOL):
                 lists = self._scalar.solve(rows, q2c, 0.0, 0.0, enforce_limits, residual)
@@ -266,6 +300,21 @@ class PieperIK:
         else:
             ref, _ = as_batch(q_ref, "q_ref", (7,))
             ref = np.broadcast_to(ref, (n, 7))
+        jk = _jit.kernels()
+        if jk is not None:  # compiled (ik.jit)
+            result = self._jit_batch(jk, T, q2, ref, q_ref is None, enforce_limits, residual)
+            if on_unreachable == "raise":
+                none = ~result.valid.any(axis=1)
+                if none.any():
+                    raise self._unreachable(
+                        int(np.flatnonzero(none)[0]),
+                        T,
+                        result.reason,
+                        result.reach_excess_m,
+                        single,
+                        enforce_limits,
+                    )
+            return result
         q, valid, reason, sing, excess = self._closed_form(T, q2, ref)
         within = np.all((q >= self.q_lower - 1e-12) & (q <= self.q_upper + 1e-12), axis=-1) & valid
         if enforce_limits:
@@ -306,11 +355,47 @@ class PieperIK:
             if ref.shape[0] != 1:
                 ref = np.broadcast_to(ref, (1, 7))  # the batch path's error for a mismatch
             ref0, ref4 = float(ref[0, 0]), float(ref[0, 4])
+        jk = _jit.kernels()
+        if jk is not None:  # compiled (ik.jit)
+            out = self._jit_one(jk, T[0], q2, ref0, ref4, enforce_limits, residual, single)
+            if out is not None:
+                if on_unreachable == "raise" and not out.valid.any():
+                    reason = out.reason.reshape(1, 8)
+                    excess = out.reach_excess_m.reshape(1, 8)
+                    raise self._unreachable(0, T, reason, excess, single, enforce_limits)
+                return out
         lists = self._scalar.solve(T[0].tolist(), q2, ref0, ref4, enforce_limits, residual)
         if on_unreachable == "raise" and not any(lists[1]):
             reason = np.array([lists[2]], dtype=np.uint8)
             raise self._unreachable(0, T, reason, np.array([lists[7]]), single, enforce_limits)
         return IKResult._lazy(single, q2, lists)
+
+    def _jit_one(self, jk, T, q2, ref0, ref4, enforce_limits, residual, single=True):
+        """One pose by the compiled kernel; None if it did not accept T (see ik.jit)."""
+        q = np.empty((8, 7))
+        f = np.empty((3, 8))
+        u = np.empty((4, 8), dtype=np.uint8)
+        if not jk[0](
+            T, ORTHONORMAL_TOL, self._jit_c, q2, ref0, ref4, enforce_limits, residual, q, f, u
+        ):
+            return None
+        if not single:
+            q, f, u = q[None], f[None], u[None]
+        return IKResult._of(q2, q, f[..., 0, :], f[..., 1, :], f[..., 2, :], u)
+
+    def _jit_batch(self, jk, T, q2, ref, no_ref, enforce_limits, residual):
+        """A batch by the compiled kernel (see ik.jit)."""
+        n = T.shape[0]
+        if no_ref:
+            ref0 = ref4 = np.zeros(1)
+        else:
+            ref0, ref4 = np.ascontiguousarray(ref[:, 0]), np.ascontiguousarray(ref[:, 4])
+        T = np.ascontiguousarray(T)
+        q = np.empty((n, 8, 7))
+        f = np.empty((n, 3, 8))
+        u = np.empty((n, 4, 8), dtype=np.uint8)
+        jk[1](T, self._jit_c, q2, ref0, ref4, enforce_limits, residual, q, f, u)
+        return IKResult._of(q2, q, f[:, 0], f[:, 1], f[:, 2], u)
 
     def _unreachable(self, k, T, reason, excess, single, enforce_limits) -> UnreachableError:
         where = "the pose" if single else f"pose {k}"
