@@ -41,7 +41,7 @@ def _pose(T, c, q2, ref0, ref4, enforce, residual, q, f, u):
     """The scalar kernel (:meth:`longarm.ik.scalar.ScalarKernel.solve`) on one pose, written
     into q (8, 7), f (3, 8), u (4, 8). ``c``: offsets (0-6), d1, L2, L3, L4, d7 (7-11), the
     reach, shoulder and shoulder-lock tolerances (12-14), lower (15-21) and upper (22-28)
-    limits with the margin of the within-limits test."""
+    limits with the margin of the within-limits test. Returns the number of valid slots."""
     pi = math.pi
     two_pi = _TWO_PI
     nan = math.nan
@@ -68,6 +68,7 @@ def _pose(T, c, q2, ref0, ref4, enforce, residual, q, f, u):
     # residual terms, set where used (typed here for numba)
     g0 = g1 = g2 = h0 = h1 = h2 = u0 = v = 0.0
     e0 = e1 = M00 = M01 = M02 = M10 = M11 = M12 = 0.0
+    n_valid = 0
     for shoulder in range(2):
         if shoulder:
             th1, c1, s1 = th1f + pi, -c1f, -s1f
@@ -189,6 +190,7 @@ def _pose(T, c, q2, ref0, ref4, enforce, residual, q, f, u):
                 q[k, 4], q[k, 5], q[k, 6] = q5, q6, q7
                 u[0, k] = 1
                 u[1, k] = _OK
+                n_valid += 1
                 if not residual:
                     f[0, k] = f[1, k] = nan
                     continue
@@ -210,17 +212,19 @@ def _pose(T, c, q2, ref0, ref4, enforce, residual, q, f, u):
                 z = N10 - c6 * N01 + s6 * N21
                 tr = c6 * (N00 + h2) + s6 * (a2 - N20) + N11
                 f[1, k] = math.atan2(0.5 * math.sqrt(x * x + y * y + z * z), 0.5 * (tr - 1.0))
+    return n_valid
 
 
 @_jit
 def one(T, tol, c, q2, ref0, ref4, enforce, residual, q, f, u):
-    """One pose T (4, 4); returns False (nothing written) if T is not certainly valid."""
+    """One pose T (4, 4): the number of valid slots, or -1 (nothing written) if T is not
+    certainly a valid pose (the checks of ``ScalarKernel.accept``)."""
     a, b, cc, x = T[0, 0], T[0, 1], T[0, 2], T[0, 3]
     d, e, ff, y = T[1, 0], T[1, 1], T[1, 2], T[1, 3]
     g, h, i, z = T[2, 0], T[2, 1], T[2, 2], T[2, 3]
     s = a + b + cc + x + d + e + ff + y + g + h + i + z + T[3, 0] + T[3, 1] + T[3, 2] + T[3, 3]
     if not math.isfinite(s):
-        return False
+        return -1
     if not (
         -tol <= T[3, 0] <= tol
         and -tol <= T[3, 1] <= tol
@@ -234,9 +238,8 @@ def one(T, tol, c, q2, ref0, ref4, enforce, residual, q, f, u):
         and -tol <= b * cc + e * ff + h * i <= tol
         and a * (e * i - ff * h) - b * (d * i - ff * g) + cc * (d * h - e * g) >= 0.0
     ):
-        return False
-    _pose(T, c, q2, ref0, ref4, enforce, residual, q, f, u)
-    return True
+        return -1
+    return _pose(T, c, q2, ref0, ref4, enforce, residual, q, f, u)
 
 
 @_jit

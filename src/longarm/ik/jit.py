@@ -26,7 +26,9 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ENABLED", "constants", "kernels"]
+from longarm._util.checks import ORTHONORMAL_TOL
+
+__all__ = ["ENABLED", "batch", "constants", "kernels", "one"]
 
 #: Use the compiled kernels when numba is importable (False: always the references).
 ENABLED = os.environ.get("LONGARM_NO_JIT", "").strip() not in ("1", "true", "yes")
@@ -59,3 +61,26 @@ def _build() -> tuple | None:
     except ImportError:  # no numba: the references run
         return None
     return _jitcode.one, _jitcode.batch
+
+
+def one(jk, c, T, q2, ref0, ref4, enforce, residual):
+    """One pose T (4, 4) float64: (number of valid slots, (q, f, u)); the number is -1 if the
+    kernel did not accept T as certainly a valid pose (the caller then takes the checked path)."""
+    q = np.empty((8, 7))
+    f = np.empty((3, 8))
+    u = np.empty((4, 8), dtype=np.uint8)
+    return jk[0](T, ORTHONORMAL_TOL, c, q2, ref0, ref4, enforce, residual, q, f, u), (q, f, u)
+
+
+def batch(jk, c, T, q2, ref, no_ref, enforce, residual):
+    """A checked batch T (N, 4, 4), references ref (N, 7) (unused if no_ref): (q, f, u)."""
+    n = T.shape[0]
+    if no_ref:
+        ref0 = ref4 = np.zeros(1)
+    else:
+        ref0, ref4 = np.ascontiguousarray(ref[:, 0]), np.ascontiguousarray(ref[:, 4])
+    q = np.empty((n, 8, 7))
+    f = np.empty((n, 3, 8))
+    u = np.empty((n, 4, 8), dtype=np.uint8)
+    jk[1](np.ascontiguousarray(T), c, q2, ref0, ref4, enforce, residual, q, f, u)
+    return q, f, u

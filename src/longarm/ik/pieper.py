@@ -108,26 +108,29 @@ class IKResult:
         return self
 
     @classmethod
-    def _of(cls, q2, q, res_m, res_r, excess, u) -> IKResult:
-        """A result from the compiled kernels' arrays (``u``: valid, reason, singularity,
-        within_limits as uint8 rows, see :mod:`longarm.ik.jit`)."""
+    def _of(cls, single: bool, q2: float, arrays: tuple) -> IKResult:
+        """A result from the compiled kernels' arrays (q, f, u) (see :mod:`longarm.ik.jit`),
+        whose fields (views of them) are made when first read; the values are all computed."""
         self = object.__new__(cls)
-        self.__dict__.update(
-            q=q,
-            valid=u[..., 0, :].view(bool),
-            reason=u[..., 1, :],
-            singularity=u[..., 2, :],
-            within_limits=u[..., 3, :].view(bool),
-            residual_m=res_m,
-            residual_rad=res_r,
-            reach_excess_m=excess,
-            q2=q2,
-        )
+        self.__dict__["q2"] = q2
+        self.__dict__["_arrays"] = (single, arrays)
         return self
 
     def __getattr__(self, name: str):
         # reached only for a field of a _lazy result not read yet: build it, keep it
         index = _LAZY_FIELDS.get(name)
+        d = object.__getattribute__(self, "__dict__")
+        if index is not None and "_arrays" in d:
+            single, (q, f, u) = d["_arrays"]
+            value = (
+                q if index == 0 else f[..., index - 5, :] if index >= 5 else u[..., index - 1, :]
+            )
+            if index in (1, 4):
+                value = value.view(bool)
+            if not single and value.ndim == (2 if index == 0 else 1):
+                value = value[None]
+            d[name] = value
+            return value
         try:
             single, lists = object.__getattribute__(self, "_pending")
         except AttributeError:
@@ -155,16 +158,7 @@ class IKResult:
 _LAZY_FIELDS = {
     name: k
     for k, name in enumerate(
-        (
-            "q",
-            "valid",
-            "reason",
-            "singularity",
-            "within_limits",
-            "residual_m",
-            "residual_rad",
-            "reach_excess_m",
-        )
+        "q valid reason singularity within_limits residual_m residual_rad reach_excess_m".split()
     )
 }
 _LAZY_DTYPES = (np.float64, bool, np.uint8, np.uint8, bool, np.float64, np.float64, np.float64)
@@ -256,17 +250,10 @@ class PieperIK:
             q2c = self._q2_canonical.get(q2)
             jk = _jit.kernels()
             if q2c is not None and jk is not None:  # compiled (ik.jit)
-                out = self._jit_one(jk, T_world_tool, q2c, 0.0, 0.0, enforce_limits, residual)
+                out = self._jit_one(
+                    jk, T_world_tool, q2c, 0.0, 0.0, enforce_limits, residual, on_unreachable
+                )
                 if out is not None:
-                    if on_unreachable == "raise" and not out.valid.any():
-                        raise self._unreachable(
-                            0,
-                            T_world_tool[None],
-                            out.reason[None],
-                            out.reach_excess_m[None],
-                            True,
-                            enforce_limits,
-                        )
                     return out
             rows = T_world_tool.tolist()
             if q2c is not None and self._scalar.accept(rows, ORTHONORMAL_TOL):
@@ -302,7 +289,10 @@ class PieperIK:
             ref = np.broadcast_to(ref, (n, 7))
         jk = _jit.kernels()
         if jk is not None:  # compiled (ik.jit)
-            result = self._jit_batch(jk, T, q2, ref, q_ref is None, enforce_limits, residual)
+            arrays = _jit.batch(
+                jk, self._jit_c, T, q2, ref, q_ref is None, enforce_limits, residual
+            )
+            result = IKResult._of(False, q2, arrays)
             if on_unreachable == "raise":
                 none = ~result.valid.any(axis=1)
                 if none.any():
@@ -357,12 +347,9 @@ class PieperIK:
             ref0, ref4 = float(ref[0, 0]), float(ref[0, 4])
         jk = _jit.kernels()
         if jk is not None:  # compiled (ik.jit)
-            out = self._jit_one(jk, T[0], q2, ref0, ref4, enforce_limits, residual, single)
+            args = (q2, ref0, ref4, enforce_limits, residual, on_unreachable, single)
+            out = self._jit_one(jk, T[0], *args)
             if out is not None:
-                if on_unreachable == "raise" and not out.valid.any():
-                    reason = out.reason.reshape(1, 8)
-                    excess = out.reach_excess_m.reshape(1, 8)
-                    raise self._unreachable(0, T, reason, excess, single, enforce_limits)
                 return out
         lists = self._scalar.solve(T[0].tolist(), q2, ref0, ref4, enforce_limits, residual)
         if on_unreachable == "raise" and not any(lists[1]):
@@ -370,32 +357,15 @@ class PieperIK:
             raise self._unreachable(0, T, reason, np.array([lists[7]]), single, enforce_limits)
         return IKResult._lazy(single, q2, lists)
 
-    def _jit_one(self, jk, T, q2, ref0, ref4, enforce_limits, residual, single=True):
-        """One pose by the compiled kernel; None if it did not accept T (see ik.jit)."""
-        q = np.empty((8, 7))
-        f = np.empty((3, 8))
-        u = np.empty((4, 8), dtype=np.uint8)
-        if not jk[0](
-            T, ORTHONORMAL_TOL, self._jit_c, q2, ref0, ref4, enforce_limits, residual, q, f, u
-        ):
+    def _jit_one(self, jk, T, q2, ref0, ref4, enforce, residual, on_unreachable, single=True):
+        """One pose (4, 4) by the compiled kernel; None if it did not accept T (see ik.jit)."""
+        n, arrays = _jit.one(jk, self._jit_c, T, q2, ref0, ref4, enforce, residual)
+        if n < 0:
             return None
-        if not single:
-            q, f, u = q[None], f[None], u[None]
-        return IKResult._of(q2, q, f[..., 0, :], f[..., 1, :], f[..., 2, :], u)
-
-    def _jit_batch(self, jk, T, q2, ref, no_ref, enforce_limits, residual):
-        """A batch by the compiled kernel (see ik.jit)."""
-        n = T.shape[0]
-        if no_ref:
-            ref0 = ref4 = np.zeros(1)
-        else:
-            ref0, ref4 = np.ascontiguousarray(ref[:, 0]), np.ascontiguousarray(ref[:, 4])
-        T = np.ascontiguousarray(T)
-        q = np.empty((n, 8, 7))
-        f = np.empty((n, 3, 8))
-        u = np.empty((n, 4, 8), dtype=np.uint8)
-        jk[1](T, self._jit_c, q2, ref0, ref4, enforce_limits, residual, q, f, u)
-        return IKResult._of(q2, q, f[:, 0], f[:, 1], f[:, 2], u)
+        if n == 0 and on_unreachable == "raise":
+            reason, excess = arrays[2][1].reshape(1, 8), arrays[1][2].reshape(1, 8)
+            raise self._unreachable(0, T.reshape(1, 4, 4), reason, excess, single, enforce)
+        return IKResult._of(single, q2, arrays)
 
     def _unreachable(self, k, T, reason, excess, single, enforce_limits) -> UnreachableError:
         where = "the pose" if single else f"pose {k}"

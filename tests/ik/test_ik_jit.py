@@ -1,0 +1,126 @@
+"""The compiled kernels (:mod:`longarm.ik.jit`, numba) against the references: the pure-Python
+one-pose kernel and the batched numpy kernel, over seeded poses of every kind, every q2, with
+and without a reference q, limits enforced or not; and the fallback without numba."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from longarm.errors import UnreachableError
+from longarm.ik import jit
+from tests.ik.test_ik import _assert_same, _mixed_poses
+
+pytest.importorskip("numba")
+
+#: Compiled and reference arithmetic: the same operations, libm vs numpy's transcendentals.
+JIT_TOL = 1e-12
+FIELDS = ("q", "valid", "reason", "singularity", "within_limits")
+FLOATS = ("residual_m", "residual_rad", "reach_excess_m")
+
+
+def _run(monkeypatch, compiled: bool, f):
+    monkeypatch.setattr(jit, "ENABLED", compiled)
+    try:
+        return f()
+    finally:
+        monkeypatch.setattr(jit, "ENABLED", True)
+
+
+def _same(a, b):
+    for name in FIELDS + FLOATS:
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.shape == y.shape and x.dtype == y.dtype, name
+        if x.dtype == np.float64:
+            np.testing.assert_allclose(x, y, atol=JIT_TOL, rtol=0, equal_nan=True, err_msg=name)
+        else:
+            np.testing.assert_array_equal(x, y, err_msg=name)
+    assert a.q2 == b.q2
+
+
+def test_the_compiled_kernels_are_used(arm):
+    assert jit.ENABLED and jit.kernels() is not None
+
+
+@pytest.mark.parametrize("q2_index", [0, 1, 2])
+@pytest.mark.parametrize("with_ref", [False, True], ids=["no-ref", "ref"])
+@pytest.mark.parametrize(
+    "options",
+    [{}, {"enforce_limits": True}, {"residual": False}],
+    ids=["default", "limits", "no-residual"],
+)
+def test_compiled_matches_the_references(arm, monkeypatch, q2_index, with_ref, options):
+    q2 = arm.joint2_angles[q2_index]
+    rng = np.random.default_rng(130 + q2_index)
+    T = _mixed_poses(arm, rng, q2)
+    kw = dict(options, on_unreachable="nan")
+    if with_ref:  # the free angles at the exact singularities come from it
+        kw["q_ref"] = rng.uniform(-np.pi, np.pi, size=(T.shape[0], 7))
+    fast = _run(monkeypatch, True, lambda: arm.ik(T, q2, **kw))
+    ref = _run(monkeypatch, False, lambda: arm.ik(T, q2, **kw))
+    _same(fast, ref)
+    assert (~ref.valid.any(axis=1)).sum() >= 2 and ref.singularity.any()
+    for k in range(T.shape[0]):
+        one = dict(kw, q_ref=kw["q_ref"][k]) if with_ref else kw
+        got = _run(monkeypatch, True, lambda k=k, one=one: arm.ik(T[k], q2, **one))
+        want = _run(monkeypatch, False, lambda k=k, one=one: arm.ik(T[k], q2, **one))
+        _same(got, want)  # against the pure-Python kernel
+        _assert_same(got, ref, k)  # and the batch
+        if k % 9 == 0:
+            b1 = _run(monkeypatch, True, lambda k=k, one=one: arm.ik(T[k : k + 1], q2, **one))
+            assert b1.q.shape == (1, 8, 7) and b1.valid.shape == (1, 8)
+            _same(
+                b1, _run(monkeypatch, False, lambda k=k, one=one: arm.ik(T[k : k + 1], q2, **one))
+            )
+
+
+def test_unreachable_raises_the_same_error(arm, monkeypatch):
+    far = np.eye(4)
+    far[:3, 3] = [30.0, 0.0, 5.0]
+    for T in (far, far[None], np.stack([np.eye(4), far])):
+        msgs = []
+        for compiled in (True, False):
+            with pytest.raises(UnreachableError) as err:
+                _run(monkeypatch, compiled, lambda T=T: arm.ik(T, 0.0))
+            msgs.append(str(err.value))
+        assert msgs[0] == msgs[1]
+
+
+def test_an_invalid_pose_goes_through_the_checks(arm):
+    T = np.eye(4)
+    T[0, 0] = 1.1
+    with pytest.raises(Exception, match="orthonormal|rotation"):
+        arm.ik(T, 0.0)
+
+
+def test_no_jit_environment_variable_runs_the_references():
+    code = (
+        "import numpy as np; from longarm import LongArm; from longarm.ik import jit\n"
+        "assert not jit.ENABLED and jit.kernels() is None\n"
+        "arm = LongArm.load(); T = arm.fk(np.full(7, 0.3)); r = arm.ik(T, 0.0)\n"
+        "assert r.valid.all() and np.nanmax(r.residual_m) < 1e-12\n"
+    )
+    env = dict(os.environ, LONGARM_NO_JIT="1")
+    subprocess.run([sys.executable, "-c", code], env=env, check=True, timeout=120)
+
+
+def test_no_writable_cache_compiles_in_memory(monkeypatch):
+    """numba raises at decoration when it finds no writable cache location: never a crash."""
+    import numba
+
+    from longarm.ik import _jitcode
+
+    real = numba.njit
+
+    def njit(*args, cache=False, **kw):
+        if cache:
+            raise RuntimeError("cannot cache function: no locator available")
+        return real(*args, **kw)
+
+    monkeypatch.setattr(numba, "njit", njit)
+    f = _jitcode._jit(lambda x: x + 1.0)
+    assert f(1.0) == 2.0
