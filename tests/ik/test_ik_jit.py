@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from longarm.errors import UnreachableError
+from longarm.errors import InputError, UnreachableError
 from longarm.ik import jit
 from tests.ik.test_ik import _assert_same, _mixed_poses
 
@@ -93,7 +93,7 @@ def test_unreachable_raises_the_same_error(arm, monkeypatch):
 def test_an_invalid_pose_goes_through_the_checks(arm):
     T = np.eye(4)
     T[0, 0] = 1.1
-    with pytest.raises(Exception, match="orthonormal|rotation"):
+    with pytest.raises(InputError):
         arm.ik(T, 0.0)
 
 
