@@ -37,6 +37,7 @@ import numpy as np
 
 from longarm.bench import one_thread
 from longarm.geometry.se3 import pose_error
+from longarm.ik import jit as ik_jit
 from longarm.ik.pieper import wrap_angle
 from longarm.planning.arm import LongArm
 
@@ -274,6 +275,7 @@ def run(
         times = _interleaved(runs, rounds)
 
         rows: list[BenchRow] = []
+        kernel = "numba" if ik_jit.kernels() is not None else "numpy"
         every = np.repeat(np.arange(n), 8)
         for name, label in (("longarm", ""), ("longarm+res", " + residuals")):
             res = results[name]
@@ -291,7 +293,7 @@ def run(
                     e_m,
                     e_r,
                     near,
-                    "numpy, 1 thread" + (" (default call)" if label else ""),
+                    f"{kernel}, 1 thread" + (" (default call)" if label else ""),
                 )
             )
         if "eaik" in runs:
