@@ -23,6 +23,11 @@ FIELDS = ("q", "valid", "reason", "singularity", "within_limits")
 FLOATS = ("residual_m", "residual_rad", "reach_excess_m")
 
 
+@pytest.fixture(autouse=True)
+def _loaded():
+    assert jit.load() is not None
+
+
 def _run(monkeypatch, compiled: bool, f):
     monkeypatch.setattr(jit, "ENABLED", compiled)
     try:
@@ -100,7 +105,7 @@ def test_an_invalid_pose_goes_through_the_checks(arm):
 def test_no_jit_environment_variable_runs_the_references():
     code = (
         "import numpy as np; from longarm import LongArm; from longarm.ik import jit\n"
-        "assert not jit.ENABLED and jit.kernels() is None\n"
+        "assert not jit.ENABLED and jit.load() is None and jit.kernels() is None\n"
         "arm = LongArm.load(); T = arm.fk(np.full(7, 0.3)); r = arm.ik(T, 0.0)\n"
         "assert r.valid.all() and np.nanmax(r.residual_m) < 1e-12\n"
     )
@@ -124,3 +129,29 @@ def test_no_writable_cache_compiles_in_memory(monkeypatch):
     monkeypatch.setattr(numba, "njit", njit)
     f = _jitcode._jit(lambda x: x + 1.0)
     assert f(1.0) == 2.0
+
+
+def test_numba_is_loaded_only_once_it_pays():
+    """A few calls and a path-sized batch run the references without importing numba; the
+    threshold (or LONGARM_JIT_AFTER=0) loads it, and the results stay the same."""
+    code = (
+        "import sys, numpy as np; from longarm import LongArm; from longarm.ik import jit\n"
+        "arm = LongArm.load(); q = np.random.default_rng(5).uniform(-3, 3, (12001, 7))\n"
+        "q[:, 1] = 0.0; T = arm.fk(q)\n"
+        "a = [arm.ik(T[k], 0.0) for k in range(20)]; b = arm.ik(T, 0.0)\n"
+        "assert 'numba' not in sys.modules, 'loaded too early'\n"
+        "jit.charge(jit.LOAD_AFTER_S)\n"
+        "c = arm.ik(T[3], 0.0); assert 'numba' in sys.modules and jit.kernels() is not None\n"
+        "d = arm.ik(T, 0.0)\n"
+        "assert np.allclose(c.q, a[3].q, atol=1e-12, rtol=0, equal_nan=True)\n"
+        "assert np.allclose(d.residual_m, b.residual_m, atol=1e-12, rtol=0, equal_nan=True)\n"
+    )
+    env = {k: v for k, v in os.environ.items() if not k.startswith("LONGARM_")}
+    subprocess.run([sys.executable, "-c", code], env=env, check=True, timeout=300)
+    code = (
+        "import sys, numpy as np; from longarm import LongArm\n"
+        "arm = LongArm.load(); arm.ik(arm.fk(np.full(7, 0.3)), 0.0)\n"
+        "assert 'numba' in sys.modules\n"
+    )
+    env["LONGARM_JIT_AFTER"] = "0"
+    subprocess.run([sys.executable, "-c", code], env=env, check=True, timeout=300)

@@ -247,6 +247,8 @@ def run(
     n = T.shape[0]
     limit, thread_note = one_thread()
     notes = [thread_note]
+    # the compiled kernels (numba), loaded now rather than once they would pay for loading
+    kernel = "numba" if ik_jit.load() is not None else "numpy"
     with limit:
         ref = arm.ik(T, Q2)
         q0 = arm.ik_path(T[:1], Q2)[0]
@@ -275,7 +277,6 @@ def run(
         times = _interleaved(runs, rounds)
 
         rows: list[BenchRow] = []
-        kernel = "numba" if ik_jit.kernels() is not None else "numpy"
         every = np.repeat(np.arange(n), 8)
         for name, label in (("longarm", ""), ("longarm+res", " + residuals")):
             res = results[name]

@@ -7,7 +7,7 @@ import enum
 
 import numpy as np
 
-from longarm.errors import InputError
+from longarm.errors import InputError, UnreachableError
 
 __all__ = [
     "BRANCH_LABELS",
@@ -20,6 +20,7 @@ __all__ = [
     "IKFailure",
     "Singularity",
     "branch_index",
+    "unreachable_error",
     "wrap_angle",
 ]
 
@@ -80,3 +81,25 @@ def branch_index(label: str) -> int:
             value=label,
             field="branch",
         ) from None
+
+
+def unreachable_error(k, T, reason, excess, single, enforce_limits) -> UnreachableError:
+    """The error for pose ``k`` of T (N, 4, 4) without any solution: why, from its slots'
+    reasons (N, 8) and reach excess (N, 8) [m]."""
+    where = "the pose" if single else f"pose {k}"
+    p = T[k, :3, 3]
+    if enforce_limits and np.any(reason[k] == IKFailure.OUTSIDE_LIMITS):
+        msg = f"{where} (TCP at {np.round(p, 4).tolist()} m): every solution is outside the joint limits"
+    else:
+        far = excess[k][reason[k] == IKFailure.WRIST_TOO_FAR]
+        close = excess[k][reason[k] == IKFailure.WRIST_TOO_CLOSE]
+        parts = []
+        if far.size:
+            parts.append(f"{far.min():.4g} m beyond the stretched arm")
+        if close.size:
+            parts.append(f"{close.min():.4g} m inside the folded arm")
+        msg = (
+            f"{where} (TCP at {np.round(p, 4).tolist()} m) is out of reach: wrist centre "
+            + " / ".join(parts)
+        )
+    return UnreachableError(msg, value=k if not single else T[k], field="T_world_tool")

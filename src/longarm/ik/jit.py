@@ -8,11 +8,17 @@ no solution, the same reasons and singularity flags, the free angles locked from
 q, wrapped angles, and the FK residual of every returned solution. The tests compare it with
 the references over random, singular and unreachable poses.
 
-numba is optional at run time: without it (or with ``LONGARM_NO_JIT=1`` in the environment, or
-:data:`ENABLED` set False) :func:`kernels` returns None and the references run. numba is
-imported on the first IK call, not with longarm; the compiled code is cached on disk (next to
-this file, or in numba's user cache directory when the package directory is read-only, or in
-``NUMBA_CACHE_DIR``); when no cache location is writable it is compiled in memory instead.
+When: loading numba and the cached code takes 0.3-0.5 s in a fresh process (seconds on a cold
+cache, when it compiles), while the references take about 25 us per single pose and 2 us per
+pose of a batch, against 3 us and 1 us compiled. So numba is loaded only once it pays: when the
+references have spent (by those estimates) :data:`LOAD_AFTER_S` in this process -- about 8,000
+single-pose calls, or 100,000 poses in batches -- or when :func:`load` is called (the benchmark
+does). A short run (``longarm plan``: a few calls and batches of 12,001 poses) never loads it.
+``LONGARM_JIT_AFTER`` (seconds; 0: at the first call) overrides the threshold; with
+``LONGARM_NO_JIT=1`` in the environment, :data:`ENABLED` False, or numba not installed, the
+references always run. The compiled code is cached on disk (``NUMBA_CACHE_DIR`` if set and
+writable, else next to this file, else numba's user cache directory); when no cache location
+is writable it is compiled in memory instead.
 
 Outputs of one pose are three arrays: ``q`` (8, 7), ``f`` (3, 8) float64 rows residual_m,
 residual_rad, reach_excess_m, and ``u`` (4, 8) uint8 rows valid, reason, singularity,
@@ -28,12 +34,18 @@ import numpy as np
 
 from longarm._util.checks import ORTHONORMAL_TOL
 
-__all__ = ["ENABLED", "batch", "constants", "kernels", "one"]
+__all__ = ["ENABLED", "LOAD_AFTER_S", "batch", "charge", "constants", "kernels", "load", "one"]
 
 #: Use the compiled kernels when numba is importable (False: always the references).
-ENABLED = os.environ.get("LONGARM_NO_JIT", "").strip() not in ("1", "true", "yes")
+ENABLED = os.environ.get("LONGARM_NO_JIT", "").strip().lower() not in ("1", "true", "yes")
+#: Estimated time in the reference kernels [s] after which numba is loaded (see above).
+LOAD_AFTER_S = float(os.environ.get("LONGARM_JIT_AFTER", "0.2"))
+#: The estimates [s]: one single-pose call, one pose of a batch (by the references).
+SINGLE_S = 25e-6
+BATCH_POSE_S = 2e-6
 
-_state: dict[str, Any] = {}
+_state: dict[str, Any] = {"spent": 0.0}
+_loaded: tuple | None = None
 
 
 def constants(ik) -> np.ndarray:
@@ -46,13 +58,27 @@ def constants(ik) -> np.ndarray:
 
 
 def kernels() -> tuple | None:
-    """(one, batch), the compiled kernels, or None (numba missing or disabled)."""
-    if not ENABLED:
-        return None
-    got = _state.get("kernels", False)
-    if got is False:
-        got = _state["kernels"] = _build()
-    return got
+    """(one, batch), the compiled kernels once loaded (see :func:`load`), else None."""
+    if _loaded is not None:
+        return _loaded if ENABLED else None
+    if ENABLED and _state["spent"] >= LOAD_AFTER_S and "tried" not in _state:
+        return load()
+    return None
+
+
+def charge(seconds: float) -> None:
+    """Count an estimated time spent in the reference kernels [s] towards loading numba."""
+    _state["spent"] += seconds
+
+
+def load() -> tuple | None:
+    """Load numba and the compiled kernels now (compiling them on a cold cache); None if numba
+    is not installed or :data:`ENABLED` is False."""
+    global _loaded
+    if ENABLED and _loaded is None and "tried" not in _state:
+        _state["tried"] = True
+        _loaded = _build()
+    return _loaded if ENABLED else None
 
 
 def _build() -> tuple | None:

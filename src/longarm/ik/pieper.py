@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from longarm._util.checks import ORTHONORMAL_TOL, as_batch, as_transform
-from longarm.errors import InputError, RobotDataError, UnreachableError
+from longarm.errors import InputError, RobotDataError
 from longarm.ik import jit as _jit
 from longarm.ik.residual import fk_residual
 
@@ -58,6 +58,7 @@ from longarm.ik.branches import (
     IKFailure,
     Singularity,
     branch_index,
+    unreachable_error,
     wrap_angle,
 )
 from longarm.robot.data import angle_text
@@ -257,9 +258,10 @@ class PieperIK:
                     return out
             rows = T_world_tool.tolist()
             if q2c is not None and self._scalar.accept(rows, ORTHONORMAL_TOL):
+                _jit.charge(_jit.SINGLE_S)
                 lists = self._scalar.solve(rows, q2c, 0.0, 0.0, enforce_limits, residual)
                 if on_unreachable == "raise" and not any(lists[1]):
-                    raise self._unreachable(
+                    raise unreachable_error(
                         0,
                         T_world_tool[None],
                         np.array([lists[2]], dtype=np.uint8),
@@ -296,7 +298,7 @@ class PieperIK:
             if on_unreachable == "raise":
                 none = ~result.valid.any(axis=1)
                 if none.any():
-                    raise self._unreachable(
+                    raise unreachable_error(
                         int(np.flatnonzero(none)[0]),
                         T,
                         result.reason,
@@ -305,6 +307,7 @@ class PieperIK:
                         enforce_limits,
                     )
             return result
+        _jit.charge(_jit.BATCH_POSE_S * n)
         q, valid, reason, sing, excess = self._closed_form(T, q2, ref)
         within = np.all((q >= self.q_lower - 1e-12) & (q <= self.q_upper + 1e-12), axis=-1) & valid
         if enforce_limits:
@@ -320,7 +323,7 @@ class PieperIK:
         if on_unreachable == "raise":
             none = ~valid.any(axis=1)
             if none.any():
-                raise self._unreachable(
+                raise unreachable_error(
                     int(np.flatnonzero(none)[0]), T, reason, excess, single, enforce_limits
                 )
         result = IKResult(
@@ -351,10 +354,11 @@ class PieperIK:
             out = self._jit_one(jk, T[0], *args)
             if out is not None:
                 return out
+        _jit.charge(_jit.SINGLE_S)
         lists = self._scalar.solve(T[0].tolist(), q2, ref0, ref4, enforce_limits, residual)
         if on_unreachable == "raise" and not any(lists[1]):
             reason = np.array([lists[2]], dtype=np.uint8)
-            raise self._unreachable(0, T, reason, np.array([lists[7]]), single, enforce_limits)
+            raise unreachable_error(0, T, reason, np.array([lists[7]]), single, enforce_limits)
         return IKResult._lazy(single, q2, lists)
 
     def _jit_one(self, jk, T, q2, ref0, ref4, enforce, residual, on_unreachable, single=True):
@@ -364,27 +368,8 @@ class PieperIK:
             return None
         if n == 0 and on_unreachable == "raise":
             reason, excess = arrays[2][1].reshape(1, 8), arrays[1][2].reshape(1, 8)
-            raise self._unreachable(0, T.reshape(1, 4, 4), reason, excess, single, enforce)
+            raise unreachable_error(0, T.reshape(1, 4, 4), reason, excess, single, enforce)
         return IKResult._of(single, q2, arrays)
-
-    def _unreachable(self, k, T, reason, excess, single, enforce_limits) -> UnreachableError:
-        where = "the pose" if single else f"pose {k}"
-        p = T[k, :3, 3]
-        if enforce_limits and np.any(reason[k] == IKFailure.OUTSIDE_LIMITS):
-            msg = f"{where} (TCP at {np.round(p, 4).tolist()} m): every solution is outside the joint limits"
-        else:
-            far = excess[k][reason[k] == IKFailure.WRIST_TOO_FAR]
-            close = excess[k][reason[k] == IKFailure.WRIST_TOO_CLOSE]
-            parts = []
-            if far.size:
-                parts.append(f"{far.min():.4g} m beyond the stretched arm")
-            if close.size:
-                parts.append(f"{close.min():.4g} m inside the folded arm")
-            msg = (
-                f"{where} (TCP at {np.round(p, 4).tolist()} m) is out of reach: wrist centre "
-                + " / ".join(parts)
-            )
-        return UnreachableError(msg, value=k if not single else T[k], field="T_world_tool")
 
     def _closed_form(self, T: np.ndarray, q2: float, ref: np.ndarray):
         """All 8 slots for a batch (n, 4, 4): q (n, 8, 7) and per-slot flags.
