@@ -37,6 +37,7 @@ import numpy as np
 
 from longarm.bench import one_thread
 from longarm.geometry.se3 import pose_error
+from longarm.ik import jit as ik_jit
 from longarm.ik.pieper import wrap_angle
 from longarm.planning.arm import LongArm
 
@@ -246,6 +247,8 @@ def run(
     n = T.shape[0]
     limit, thread_note = one_thread()
     notes = [thread_note]
+    # the compiled kernels (numba), loaded now rather than once they would pay for loading
+    kernel = "numba" if ik_jit.load() is not None else "numpy"
     with limit:
         ref = arm.ik(T, Q2)
         q0 = arm.ik_path(T[:1], Q2)[0]
@@ -291,7 +294,7 @@ def run(
                     e_m,
                     e_r,
                     near,
-                    "numpy, 1 thread" + (" (default call)" if label else ""),
+                    f"{kernel}, 1 thread" + (" (default call)" if label else ""),
                 )
             )
         if "eaik" in runs:

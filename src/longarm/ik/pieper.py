@@ -28,7 +28,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from longarm._util.checks import ORTHONORMAL_TOL, as_batch, as_transform
-from longarm.errors import InputError, RobotDataError, UnreachableError
+from longarm.errors import InputError, RobotDataError
+from longarm.ik import jit as _jit
 from longarm.ik.residual import fk_residual
 
 if TYPE_CHECKING:
@@ -57,6 +58,7 @@ from longarm.ik.branches import (
     IKFailure,
     Singularity,
     branch_index,
+    unreachable_error,
     wrap_angle,
 )
 from longarm.robot.data import angle_text
@@ -106,9 +108,30 @@ class IKResult:
         object.__setattr__(self, "_pending", (single, lists))
         return self
 
+    @classmethod
+    def _of(cls, single: bool, q2: float, arrays: tuple) -> IKResult:
+        """A result from the compiled kernels' arrays (q, f, u) (see :mod:`longarm.ik.jit`),
+        whose fields (views of them) are made when first read; the values are all computed."""
+        self = object.__new__(cls)
+        self.__dict__["q2"] = q2
+        self.__dict__["_arrays"] = (single, arrays)
+        return self
+
     def __getattr__(self, name: str):
         # reached only for a field of a _lazy result not read yet: build it, keep it
         index = _LAZY_FIELDS.get(name)
+        d = object.__getattribute__(self, "__dict__")
+        if index is not None and "_arrays" in d:
+            single, (q, f, u) = d["_arrays"]
+            value = (
+                q if index == 0 else f[..., index - 5, :] if index >= 5 else u[..., index - 1, :]
+            )
+            if index in (1, 4):
+                value = value.view(bool)
+            if not single and value.ndim == (2 if index == 0 else 1):
+                value = value[None]
+            d[name] = value
+            return value
         try:
             single, lists = object.__getattribute__(self, "_pending")
         except AttributeError:
@@ -136,16 +159,7 @@ class IKResult:
 _LAZY_FIELDS = {
     name: k
     for k, name in enumerate(
-        (
-            "q",
-            "valid",
-            "reason",
-            "singularity",
-            "within_limits",
-            "residual_m",
-            "residual_rad",
-            "reach_excess_m",
-        )
+        "q valid reason singularity within_limits residual_m residual_rad reach_excess_m".split()
     )
 }
 _LAZY_DTYPES = (np.float64, bool, np.uint8, np.uint8, bool, np.float64, np.float64, np.float64)
@@ -191,6 +205,7 @@ class PieperIK:
 
         self._scalar = ScalarKernel(self)
         self._q2_canonical = {a: a for a in self.joint2_angles}
+        self._jit_c = _jit.constants(self)  # the compiled kernels' constants (ik.jit)
 
     def check_q2(self, q2: float) -> float:
         """The robot's joint-2 angle within :data:`~longarm.ik.branches.Q2_TOL` of ``q2`` [rad]
@@ -234,11 +249,19 @@ class PieperIK:
             and (on_unreachable == "raise" or on_unreachable == "nan")
         ):
             q2c = self._q2_canonical.get(q2)
+            jk = _jit.kernels()
+            if q2c is not None and jk is not None:  # compiled (ik.jit)
+                out = self._jit_one(
+                    jk, T_world_tool, q2c, 0.0, 0.0, enforce_limits, residual, on_unreachable
+                )
+                if out is not None:
+                    return out
             rows = T_world_tool.tolist()
             if q2c is not None and self._scalar.accept(rows, ORTHONORMAL_TOL):
+                _jit.charge(_jit.SINGLE_S)
                 lists = self._scalar.solve(rows, q2c, 0.0, 0.0, enforce_limits, residual)
                 if on_unreachable == "raise" and not any(lists[1]):
-                    raise self._unreachable(
+                    raise unreachable_error(
                         0,
                         T_world_tool[None],
                         np.array([lists[2]], dtype=np.uint8),
@@ -266,6 +289,25 @@ class PieperIK:
         else:
             ref, _ = as_batch(q_ref, "q_ref", (7,))
             ref = np.broadcast_to(ref, (n, 7))
+        jk = _jit.kernels()
+        if jk is not None:  # compiled (ik.jit)
+            arrays = _jit.batch(
+                jk, self._jit_c, T, q2, ref, q_ref is None, enforce_limits, residual
+            )
+            result = IKResult._of(False, q2, arrays)
+            if on_unreachable == "raise":
+                none = ~result.valid.any(axis=1)
+                if none.any():
+                    raise unreachable_error(
+                        int(np.flatnonzero(none)[0]),
+                        T,
+                        result.reason,
+                        result.reach_excess_m,
+                        single,
+                        enforce_limits,
+                    )
+            return result
+        _jit.charge(_jit.BATCH_POSE_S * n)
         q, valid, reason, sing, excess = self._closed_form(T, q2, ref)
         within = np.all((q >= self.q_lower - 1e-12) & (q <= self.q_upper + 1e-12), axis=-1) & valid
         if enforce_limits:
@@ -281,7 +323,7 @@ class PieperIK:
         if on_unreachable == "raise":
             none = ~valid.any(axis=1)
             if none.any():
-                raise self._unreachable(
+                raise unreachable_error(
                     int(np.flatnonzero(none)[0]), T, reason, excess, single, enforce_limits
                 )
         result = IKResult(
@@ -306,30 +348,28 @@ class PieperIK:
             if ref.shape[0] != 1:
                 ref = np.broadcast_to(ref, (1, 7))  # the batch path's error for a mismatch
             ref0, ref4 = float(ref[0, 0]), float(ref[0, 4])
+        jk = _jit.kernels()
+        if jk is not None:  # compiled (ik.jit)
+            args = (q2, ref0, ref4, enforce_limits, residual, on_unreachable, single)
+            out = self._jit_one(jk, T[0], *args)
+            if out is not None:
+                return out
+        _jit.charge(_jit.SINGLE_S)
         lists = self._scalar.solve(T[0].tolist(), q2, ref0, ref4, enforce_limits, residual)
         if on_unreachable == "raise" and not any(lists[1]):
             reason = np.array([lists[2]], dtype=np.uint8)
-            raise self._unreachable(0, T, reason, np.array([lists[7]]), single, enforce_limits)
+            raise unreachable_error(0, T, reason, np.array([lists[7]]), single, enforce_limits)
         return IKResult._lazy(single, q2, lists)
 
-    def _unreachable(self, k, T, reason, excess, single, enforce_limits) -> UnreachableError:
-        where = "the pose" if single else f"pose {k}"
-        p = T[k, :3, 3]
-        if enforce_limits and np.any(reason[k] == IKFailure.OUTSIDE_LIMITS):
-            msg = f"{where} (TCP at {np.round(p, 4).tolist()} m): every solution is outside the joint limits"
-        else:
-            far = excess[k][reason[k] == IKFailure.WRIST_TOO_FAR]
-            close = excess[k][reason[k] == IKFailure.WRIST_TOO_CLOSE]
-            parts = []
-            if far.size:
-                parts.append(f"{far.min():.4g} m beyond the stretched arm")
-            if close.size:
-                parts.append(f"{close.min():.4g} m inside the folded arm")
-            msg = (
-                f"{where} (TCP at {np.round(p, 4).tolist()} m) is out of reach: wrist centre "
-                + " / ".join(parts)
-            )
-        return UnreachableError(msg, value=k if not single else T[k], field="T_world_tool")
+    def _jit_one(self, jk, T, q2, ref0, ref4, enforce, residual, on_unreachable, single=True):
+        """One pose (4, 4) by the compiled kernel; None if it did not accept T (see ik.jit)."""
+        n, arrays = _jit.one(jk, self._jit_c, T, q2, ref0, ref4, enforce, residual)
+        if n < 0:
+            return None
+        if n == 0 and on_unreachable == "raise":
+            reason, excess = arrays[2][1].reshape(1, 8), arrays[1][2].reshape(1, 8)
+            raise unreachable_error(0, T.reshape(1, 4, 4), reason, excess, single, enforce)
+        return IKResult._of(single, q2, arrays)
 
     def _closed_form(self, T: np.ndarray, q2: float, ref: np.ndarray):
         """All 8 slots for a batch (n, 4, 4): q (n, 8, 7) and per-slot flags.
