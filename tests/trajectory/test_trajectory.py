@@ -255,3 +255,14 @@ def test_a_fast_near_singular_pass_is_refined_not_refused(arm):
     fine = arm.joint_trajectory(path.sample(1e-4), 0.0)
     np.testing.assert_allclose(tr.q, fine.q[::10], atol=1e-12)
     assert tr.report.tcp_error_m < FK_TOL_M
+
+
+def test_sigma_min_and_near_singular_windows_match_a_full_svd(paper_trajectory):
+    """The report's bounded search gives what an SVD of every sample gives."""
+    from longarm.trajectory.report import windows
+
+    tr = paper_trajectory
+    sigma = tr.sigma_min  # (N,) by SVD of every sample
+    rep = tr.report
+    assert rep.sigma_min == sigma.min() and rep.t_sigma_min == tr.t[np.argmin(sigma)]
+    assert rep.near_singular_windows == windows(tr.t, sigma < rep.sigma_warn)

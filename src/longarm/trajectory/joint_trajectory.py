@@ -124,16 +124,21 @@ def _sigma_min_search(
     ``sigma_warn``, exactly, with SVDs of only the samples that can matter.
 
     With F = |J^-1|_F (Frobenius), 1/F <= sigma_min <= sqrt(6)/F. The global minimum is at most
-    U = min sqrt(6)/F, so only samples with 1/F <= U can hold it; only samples with
-    1/F < sigma_warn can be below the warning level. Those alone get an SVD.
+    U = min sqrt(6)/F, so only samples with 1/F <= U can hold it. A sample with
+    sqrt(6)/F < sigma_warn is certainly below the warning level and one with 1/F >= sigma_warn
+    certainly not: only those in between, and the candidates for the minimum, get an SVD.
     """
     with np.errstate(divide="ignore", invalid="ignore"):
         lower, upper = 1.0 / F, np.sqrt(6.0) / F
     lower = np.nan_to_num(lower, nan=0.0)
-    cand = np.flatnonzero((lower <= np.nanmin(upper)) | (lower < sigma_warn))
+    upper = np.nan_to_num(upper, nan=0.0)
+    below = upper < sigma_warn
+    ambiguous = (lower < sigma_warn) & ~below
+    cand = np.flatnonzero((lower <= np.min(upper)) | ambiguous)
     sig = np.linalg.svd(rates.jacobian(FREE_JOINTS, cand), compute_uv=False)[:, -1]
     k = int(np.argmin(sig))
-    return int(cand[k]), float(sig[k]), cand[sig < sigma_warn]
+    below[cand] = sig < sigma_warn
+    return int(cand[k]), float(sig[k]), np.flatnonzero(below)
 
 
 @dataclass(frozen=True)

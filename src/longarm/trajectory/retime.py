@@ -41,7 +41,7 @@ from longarm.trajectory.timing import TimingLaw, retime_joint_path
 if TYPE_CHECKING:
     from longarm.ik.pieper import PieperIK
     from longarm.kinematics.model import ArmModel
-    from longarm.path.samples import ToolPath
+    from longarm.path.samples import PathSamples, ToolPath
 
 __all__ = ["THIRD_DERIVATIVE_STEP", "PathGeometry", "choose_start", "retime"]
 
@@ -76,21 +76,25 @@ class PathGeometry:
         self.arm, self.solver, self.path, self.q2 = arm, solver, path, q2
         self.q_start = q_start
         self.last: tuple[np.ndarray, JointRates] | None = None
+        self.last_samples: tuple[np.ndarray, PathSamples] | None = None
         self.calls = 0
 
     def rates(self, s: np.ndarray) -> JointRates:
         """q, q', q'' (path-time derivatives) at sorted path times, refining locally where a
         joint would move more than :data:`GEOMETRY_MAX_STEP` between two of them."""
         s = np.asarray(s, dtype=np.float64)
-        grid, asked, ik = solve_path_refined(
-            self.solver,
-            lambda times: self.path.at(times).T_world_tool,
-            s,
-            self.q2,
-            self.q_start,
-            max_step=GEOMETRY_MAX_STEP,
+        evaluated: list[PathSamples] = []
+
+        def poses_at(times: np.ndarray) -> np.ndarray:
+            evaluated[:] = [self.path.at(times)]  # the last grid's samples are kept
+            return evaluated[0].T_world_tool
+
+        _, asked, ik = solve_path_refined(
+            self.solver, poses_at, s, self.q2, self.q_start, max_step=GEOMETRY_MAX_STEP
         )
-        samples = self.path.at(grid)
+        samples = evaluated[0]
+        if asked.all():
+            self.last_samples = (s, samples)
         jr = joint_rates(
             self.arm,
             self.solver,
@@ -246,7 +250,10 @@ def retime(
     ddq = np.zeros((n, 7))
     dddq = np.zeros((n, 7))
     dq[:, free], ddq[:, free], dddq[:, free] = law.dq, law.ddq, law.dddq
-    samples = path.at(s_out)
+    cached = geometry.last_samples
+    samples = (
+        cached[1] if cached is not None and np.array_equal(cached[0], s_out) else path.at(s_out)
+    )
     ratio = max(law.worst_ratio.values()) if law.worst_ratio else float("nan")
     notes = (
         *notes,
