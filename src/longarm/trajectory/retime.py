@@ -2,8 +2,9 @@
 
 The tool stays on the geometric path exactly; only the timing changes. With ``s`` the time of
 the original path (its *path time*), the joint path ``q(s)`` comes from the analytic IK on the
-path's poses, ``q'(s)`` and ``q''(s)`` from the Jacobian (:func:`joint_rates`), and ``q'''(s)``
-by a central difference of the analytic ``q''`` (step :data:`THIRD_DERIVATIVE_STEP`). The timing
+path's poses, its first and second derivatives in s from the Jacobian (:func:`joint_rates`), and
+the third by differences of the analytic second one (between the samples where they are dense,
+as at the output; else a central difference of step :data:`THIRD_DERIVATIVE_STEP`). The timing
 law ``s(t)`` (:mod:`longarm.trajectory.timing`) is the fastest that keeps every joint within its
 velocity, acceleration and jerk limits, rest to rest; the streamed trajectory at the output rate
 is then, by the chain rule,
