@@ -130,3 +130,25 @@ def test_enforced_limits_on_the_unwrapped_path(arm):
 def test_bad_max_step(arm):
     with pytest.raises(InputError, match=r"max_step must be positive"):
         arm.ik_path(arm.fk(np.zeros((2, 7))), 0.0, max_step=0.0)
+
+
+def test_a_path_leaving_a_singularity_it_starts_on_starts_with_the_angle_it_leaves_with(arm):
+    """A crane move from above the column outwards: the wrist centre starts on the joint-1 axis
+    (q1 free) and leaves along +y, so q1 = +-pi/2 from the start, not the reference 0 and a
+    quarter turn later."""
+    from longarm import BSplinePath, PathContinuityError, Waypoint
+    from longarm.ik.path_following import solve_path_refined
+
+    down = [0.0, 1.0, 0.0, 0.0]
+    path = BSplinePath([Waypoint([0.0, 0.0, 9.0], down), Waypoint([0.0, 3.0, 9.0], down)], 10.0)
+    t = path.sample(1e-2).t
+    grid, asked, result = solve_path_refined(
+        arm.ik_solver, lambda s: path.at(s).T_world_tool, t, 0.0
+    )
+    q = result.q[asked]
+    assert abs(abs(q[0, 0]) - np.pi / 2) < 1e-9 and np.abs(np.diff(q, axis=0)).max() < 0.05
+    assert np.abs(arm.fk(q) - path.at(t).T_world_tool).max() < 1e-9
+    with pytest.raises(
+        PathContinuityError, match=r"starts on a singularity and leaves it with joint 1"
+    ):
+        solve_path_refined(arm.ik_solver, lambda s: path.at(s).T_world_tool, t, 0.0, np.zeros(7))

@@ -267,6 +267,11 @@ MIN_REFINE_INTERVAL = 1e-9
 MAX_REFINE = 40
 
 
+def _held_until(path: IKPathResult, k: int) -> bool:
+    """Whether samples 0 .. k-1 are all singular (the free angle held from the start choice)."""
+    return bool(k > 0 and np.all(path.singularity[:k] != 0))
+
+
 def solve_path_refined(
     ik: PieperIK,
     poses_at: Callable[[np.ndarray], np.ndarray],
@@ -281,6 +286,11 @@ def solve_path_refined(
     are inserted there (``poses_at(times) -> (M, 4, 4)`` gives the path's poses) until every
     step is below it.
 
+    A path that starts on a singularity (the wrist centre on the joint-1 axis, say: a crane
+    move from above the column) and leaves it in a direction that needs another free angle than
+    the start choice gives starts with the free angle it leaves with, unless ``q_start`` is a
+    configuration (then the self-motion that would be needed is refused, as below).
+
     Returns ``(grid, asked, path)``: the refined times, a mask of the samples of ``t`` among
     them, and the IK path on the refined grid.
 
@@ -291,6 +301,7 @@ def solve_path_refined(
     """
     grid = np.asarray(t, dtype=np.float64)
     asked = np.ones(grid.shape[0], dtype=bool)  # False for the samples refinement inserts
+    departs: np.ndarray | None = None  # the start configuration found by leaving a singularity
     for _ in range(MAX_REFINE + 1):
         T = poses_at(grid)
         try:
@@ -313,6 +324,24 @@ def solve_path_refined(
             a, b = grid[k - 1], grid[k]
             if b - a < MIN_REFINE_INTERVAL:
                 j = int(np.argmax(np.abs(path.q[k] - path.q[k - 1])))
+                if departs is None and not isinstance(q_start, np.ndarray) and _held_until(path, k):
+                    # the path starts on a singularity with the free angle held from the start
+                    # choice, then leaves it: start with the free angle it leaves with instead
+                    departs = solve_path(ik, T[k::-1], q2, q_start, max_step=FAMILY_SWITCH_STEP).q[
+                        -1
+                    ]
+                    q_start = departs
+                    break
+                if _held_until(path, k):
+                    raise PathContinuityError(
+                        f"the path starts on a singularity and leaves it with joint {j + 1} at "
+                        f"{path.q[k, j]:.4g} rad, {path.step[k]:.4g} rad from q_start's: start "
+                        f"there (q_start with q{j + 1} = {path.q[k, j]:.6g}), or give no q_start "
+                        "(the turn of the free joint with the tool standing still is not planned)",
+                        sample=int(k),
+                        joint=j + 1,
+                        step=float(path.step[k]),
+                    )
                 raise PathContinuityError(
                     f"the path crosses a singularity exactly near path time {a:.9g} s: joint "
                     f"{j + 1} turns by {path.step[k]:.4g} rad while the tool does not move (a "
@@ -325,8 +354,9 @@ def solve_path_refined(
             pieces += [grid[start:k], np.linspace(a, b, m + 1)[1:-1]]
             masks += [asked[start:k], np.zeros(m - 1, dtype=bool)]
             start = k
-        grid = np.concatenate([*pieces, grid[start:]])
-        asked = np.concatenate([*masks, asked[start:]])
+        else:
+            grid = np.concatenate([*pieces, grid[start:]])
+            asked = np.concatenate([*masks, asked[start:]])
     raise PathContinuityError(  # pragma: no cover - refinement limit
         "the joint path jumps in too many places to refine", sample=0, joint=0, step=0.0
     )
