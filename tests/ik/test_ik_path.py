@@ -142,9 +142,7 @@ def test_a_path_leaving_a_singularity_it_starts_on_starts_with_the_angle_it_leav
     down = [0.0, 1.0, 0.0, 0.0]
     path = BSplinePath([Waypoint([0.0, 0.0, 9.0], down), Waypoint([0.0, 3.0, 9.0], down)], 10.0)
     t = path.sample(1e-2).t
-    _, asked, result = solve_path_refined(
-        arm.ik_solver, lambda s: path.at(s).T_world_tool, t, 0.0
-    )
+    _, asked, result = solve_path_refined(arm.ik_solver, lambda s: path.at(s).T_world_tool, t, 0.0)
     q = result.q[asked]
     assert abs(abs(q[0, 0]) - np.pi / 2) < 1e-9 and np.abs(np.diff(q, axis=0)).max() < 0.05
     assert np.abs(arm.fk(q) - path.at(t).T_world_tool).max() < 1e-9
