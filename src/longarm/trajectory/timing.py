@@ -23,7 +23,9 @@ Method (see :func:`retime_joint_path`):
    (sd = sdd = 0 at both ends) by construction; the duration grows by exactly tau.
 4. **Repair.** The streamed samples are checked (chain rule on the grid's geometry first, then
    on the real geometry at the samples, and finite differences of q). Where a ratio exceeds 1,
-   the limits behind it are scaled down on the s-range the window saw, and steps 2-4 repeat.
+   the limits behind it are scaled down on the s-range the window saw (by about the factor the
+   excess asks for: the first repair with a small extra margin, later ones with 1 %), and
+   steps 2-4 repeat.
 """
 
 from __future__ import annotations
@@ -44,8 +46,15 @@ GeometryFn = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray, np
 
 #: ratio the in-loop checks aim below (leaves room for what the grid geometry does not see)
 TARGET_RATIO = 0.999
-#: relative extra cut applied with every repair, so that repairs converge from one side
+#: relative extra cut applied with every repair after the first, so that repairs converge from
+#: one side
 REPAIR_SLACK = 0.01
+#: the first repair's extra cut per kind (velocity, acceleration, jerk): that repair undoes the
+#: bare moving average's excesses, large ones, so it cuts by about what they need (a velocity
+#: excess scales exactly with the cut; acceleration and jerk excesses less than exactly) and the
+#: next round usually passes; measured on the paper's path (both orientations) against durations
+#: and rounds
+FIRST_REPAIR_SLACK = (0.0, 0.007, 0.02)
 _KINDS = ("velocity", "acceleration", "jerk")
 
 
@@ -419,7 +428,8 @@ def retime_joint_path(
                 break
             if best is None or max(best[7].values()) > max(worst.values()):
                 best = cand
-        _repair(bb, t, tau, s, gs, ratios, v_scale, a_scale)
+        slack = FIRST_REPAIR_SLACK if rounds == 1 else (REPAIR_SLACK,) * 3
+        _repair(bb, t, tau, s, gs, ratios, v_scale, a_scale, slack)
 
     assert best is not None
     T, s, sd, sdd, sddd, q, (dq, ddq, dddq), worst, tau = best
@@ -481,7 +491,7 @@ def _range_min(f: np.ndarray, k1: np.ndarray, k2: np.ndarray) -> np.ndarray:
     return out
 
 
-def _repair(bb, t, tau, s, gs, ratios, v_scale, a_scale) -> None:
+def _repair(bb, t, tau, s, gs, ratios, v_scale, a_scale, slack) -> None:
     """Scale the limits down at every node by the worst factor among the samples whose window
     [t - tau, t] of the backbone covered it (those samples form a contiguous range, because the
     window's ends s*(t - tau) and s*(t) increase with t)."""
@@ -493,14 +503,18 @@ def _repair(bb, t, tau, s, gs, ratios, v_scale, a_scale) -> None:
     k1 = np.searchsorted(s_hi, gs, side="left")
     k2 = np.searchsorted(s_lo, gs, side="right")
     # a local stretch of time by k divides velocities by k, accelerations by k^2 and jerks by
-    # k^3: an excess r of the p-th derivative asks for k = r^(1/p), i.e. v / k and a / k^2
-    # (a velocity excess only cuts v)
+    # k^3: an excess r of the p-th derivative asks for k = r^(1/p). A velocity excess cuts v by
+    # k, a jerk excess v by k and a by k^2, an acceleration excess only a, by k^2: the
+    # backbone's acceleration limit bounds both of its terms, q' sdd and q'' sd^2, so the
+    # velocity limit need not follow (cutting it too cost time and did not save rounds)
     for p, r in enumerate(ratios, start=1):
         if not np.any(r > TARGET_RATIO * (1 + 1e-6)):
             continue
-        k = (np.clip(r, TARGET_RATIO, 1e6) / (TARGET_RATIO * (1.0 - REPAIR_SLACK))) ** (1.0 / p)
+        cut = TARGET_RATIO * (1.0 - slack[p - 1])
+        k = (np.clip(r, TARGET_RATIO, 1e6) / cut) ** (1.0 / p)
         f = np.where(r > TARGET_RATIO * (1 + 1e-6), 1.0 / k, 1.0)
         fac = np.minimum(_range_min(f, k1, k2), 1.0)
-        v_scale *= fac
+        if p != 2:
+            v_scale *= fac
         if p > 1:
             a_scale *= fac**2
