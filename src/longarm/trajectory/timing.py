@@ -16,8 +16,10 @@ Method (see :func:`retime_joint_path`):
    constant sdd on each stage.
 3. **Jerk.** The timing streamed is the moving average of the backbone over a window tau:
    ``s(t) = (1/tau) * integral of s*(t') over [t - tau, t]``. A jump of the backbone's sdd
-   becomes a ramp of length tau, so the path jerk is (sdd*(t) - sdd*(t - tau)) / tau, with
-   tau = max_i(2 a_i / j_i) bounding the joint jerk of a full reversal of the acceleration.
+   becomes a ramp of length tau, so the path jerk is (sdd*(t) - sdd*(t - tau)) / tau;
+   tau = max_i(2 a_i / j_i) bounds the joint jerk of a full reversal of the acceleration, and
+   the default is a little shorter (:data:`WINDOW_FRACTION`): the few reversals that need the
+   full window get it by the repair (step 4) cutting the acceleration there.
    The average of a piecewise-quadratic s*(t) is piecewise cubic: s, sd, sdd, sddd at any t are
    closed-form (an antiderivative in extended precision), exact to ~1e-16, and rest to rest
    (sd = sdd = 0 at both ends) by construction; the duration grows by exactly tau.
@@ -55,6 +57,13 @@ REPAIR_SLACK = 0.01
 #: next round usually passes; measured on the paper's path (both orientations) against durations
 #: and rounds
 FIRST_REPAIR_SLACK = (0.0, 0.007, 0.02)
+#: the default window as a fraction of max_i(2 a_i / j_i): the full value is what a complete
+#: reversal of the acceleration at the limits needs, and few reversals are complete; a jerk
+#: excess where one is cuts the acceleration limit there (see :func:`_repair`)
+WINDOW_FRACTION = 0.92
+#: if the jerk still exceeds its target after this many rounds with the shorter default window,
+#: the window widens to the full max_i(2 a_i / j_i)
+WIDEN_AFTER = 4
 _KINDS = ("velocity", "acceleration", "jerk")
 
 
@@ -341,7 +350,8 @@ def retime_joint_path(
         vel, acc, jerk: (n,) limits > 0 [rad/s, rad/s^2, rad/s^3].
         dt: output sampling step [s].
         n_grid: nodes of the s-grid (before grading towards the ends).
-        window: averaging window tau [s]; default max_i(2 acc_i / jerk_i).
+        window: averaging window tau [s]; default WINDOW_FRACTION * max_i(2 acc_i / jerk_i),
+            widened to the full value if the jerk has not settled after WIDEN_AFTER rounds.
         max_rounds: most backbone solves before giving up (the best result so far is returned
             with its ratios, which then may exceed 1).
 
@@ -365,10 +375,9 @@ def retime_joint_path(
         raise InputError(
             f"n_grid must be an integer >= 16, got {n_grid!r}", value=n_grid, field="n_grid"
         )
+    tau_full = float(np.max(2.0 * acc / jerk))
     tau_min = (
-        float(np.max(2.0 * acc / jerk))
-        if window is None
-        else _positive_scalar(window, "window", "s")
+        WINDOW_FRACTION * tau_full if window is None else _positive_scalar(window, "window", "s")
     )
 
     geo = _Geometry(geometry, n, S)
@@ -428,6 +437,8 @@ def retime_joint_path(
                 break
             if best is None or max(best[7].values()) > max(worst.values()):
                 best = cand
+        if window is None and rounds == WIDEN_AFTER and worst["jerk"] > TARGET_RATIO:
+            tau_min = max(tau_min, tau_full / TARGET_RATIO)  # the short window did not settle
         slack = FIRST_REPAIR_SLACK if rounds == 1 else (REPAIR_SLACK,) * 3
         _repair(bb, t, tau, s, gs, ratios, v_scale, a_scale, slack)
 
@@ -504,9 +515,10 @@ def _repair(bb, t, tau, s, gs, ratios, v_scale, a_scale, slack) -> None:
     k2 = np.searchsorted(s_lo, gs, side="right")
     # a local stretch of time by k divides velocities by k, accelerations by k^2 and jerks by
     # k^3: an excess r of the p-th derivative asks for k = r^(1/p). A velocity excess cuts v by
-    # k, a jerk excess v by k and a by k^2, an acceleration excess only a, by k^2: the
-    # backbone's acceleration limit bounds both of its terms, q' sdd and q'' sd^2, so the
-    # velocity limit need not follow (cutting it too cost time and did not save rounds)
+    # k; an acceleration or a jerk excess only a, by r: the backbone's acceleration limit bounds
+    # both of its terms, q' sdd and q'' sd^2, and the jerk of the average is mostly the jump of
+    # the backbone's sdd over the window, so the velocity limit need not follow (cutting it too
+    # cost time and, with the shorter window, rounds)
     for p, r in enumerate(ratios, start=1):
         if not np.any(r > TARGET_RATIO * (1 + 1e-6)):
             continue
@@ -514,7 +526,7 @@ def _repair(bb, t, tau, s, gs, ratios, v_scale, a_scale, slack) -> None:
         k = (np.clip(r, TARGET_RATIO, 1e6) / cut) ** (1.0 / p)
         f = np.where(r > TARGET_RATIO * (1 + 1e-6), 1.0 / k, 1.0)
         fac = np.minimum(_range_min(f, k1, k2), 1.0)
-        if p != 2:
+        if p == 1:
             v_scale *= fac
-        if p > 1:
-            a_scale *= fac**2
+        else:
+            a_scale *= fac**p
