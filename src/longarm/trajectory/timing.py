@@ -16,14 +16,18 @@ Method (see :func:`retime_joint_path`):
    constant sdd on each stage.
 3. **Jerk.** The timing streamed is the moving average of the backbone over a window tau:
    ``s(t) = (1/tau) * integral of s*(t') over [t - tau, t]``. A jump of the backbone's sdd
-   becomes a ramp of length tau, so the path jerk is (sdd*(t) - sdd*(t - tau)) / tau, with
-   tau = max_i(2 a_i / j_i) bounding the joint jerk of a full reversal of the acceleration.
+   becomes a ramp of length tau, so the path jerk is (sdd*(t) - sdd*(t - tau)) / tau;
+   tau = max_i(2 a_i / j_i) bounds the joint jerk of a full reversal of the acceleration, and
+   the default is a little shorter (:data:`WINDOW_FRACTION`): the few reversals that need the
+   full window get it by the repair (step 4) cutting the acceleration there.
    The average of a piecewise-quadratic s*(t) is piecewise cubic: s, sd, sdd, sddd at any t are
    closed-form (an antiderivative in extended precision), exact to ~1e-16, and rest to rest
    (sd = sdd = 0 at both ends) by construction; the duration grows by exactly tau.
 4. **Repair.** The streamed samples are checked (chain rule on the grid's geometry first, then
    on the real geometry at the samples, and finite differences of q). Where a ratio exceeds 1,
-   the limits behind it are scaled down on the s-range the window saw, and steps 2-4 repeat.
+   the limits behind it are scaled down on the s-range the window saw (by about the factor the
+   excess asks for: the first repair with a small extra margin, later ones with 1 %), and
+   steps 2-4 repeat.
 """
 
 from __future__ import annotations
@@ -44,8 +48,22 @@ GeometryFn = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray, np
 
 #: ratio the in-loop checks aim below (leaves room for what the grid geometry does not see)
 TARGET_RATIO = 0.999
-#: relative extra cut applied with every repair, so that repairs converge from one side
+#: relative extra cut applied with every repair after the first, so that repairs converge from
+#: one side
 REPAIR_SLACK = 0.01
+#: the first repair's extra cut per kind (velocity, acceleration, jerk): that repair undoes the
+#: bare moving average's excesses, large ones, so it cuts by about what they need (a velocity
+#: excess scales exactly with the cut; acceleration and jerk excesses less than exactly) and the
+#: next round usually passes; measured on the paper's path (both orientations) against durations
+#: and rounds
+FIRST_REPAIR_SLACK = (0.0, 0.007, 0.02)
+#: the default window as a fraction of max_i(2 a_i / j_i): the full value is what a complete
+#: reversal of the acceleration at the limits needs, and few reversals are complete; a jerk
+#: excess where one is cuts the acceleration limit there (see :func:`_repair`)
+WINDOW_FRACTION = 0.92
+#: if the jerk still exceeds its target after this many rounds with the shorter default window,
+#: the window widens to the full max_i(2 a_i / j_i)
+WIDEN_AFTER = 4
 _KINDS = ("velocity", "acceleration", "jerk")
 
 
@@ -332,7 +350,8 @@ def retime_joint_path(
         vel, acc, jerk: (n,) limits > 0 [rad/s, rad/s^2, rad/s^3].
         dt: output sampling step [s].
         n_grid: nodes of the s-grid (before grading towards the ends).
-        window: averaging window tau [s]; default max_i(2 acc_i / jerk_i).
+        window: averaging window tau [s]; default WINDOW_FRACTION * max_i(2 acc_i / jerk_i),
+            widened to the full value if the jerk has not settled after WIDEN_AFTER rounds.
         max_rounds: most backbone solves before giving up (the best result so far is returned
             with its ratios, which then may exceed 1).
 
@@ -356,10 +375,9 @@ def retime_joint_path(
         raise InputError(
             f"n_grid must be an integer >= 16, got {n_grid!r}", value=n_grid, field="n_grid"
         )
+    tau_full = float(np.max(2.0 * acc / jerk))
     tau_min = (
-        float(np.max(2.0 * acc / jerk))
-        if window is None
-        else _positive_scalar(window, "window", "s")
+        WINDOW_FRACTION * tau_full if window is None else _positive_scalar(window, "window", "s")
     )
 
     geo = _Geometry(geometry, n, S)
@@ -419,7 +437,10 @@ def retime_joint_path(
                 break
             if best is None or max(best[7].values()) > max(worst.values()):
                 best = cand
-        _repair(bb, t, tau, s, gs, ratios, v_scale, a_scale)
+        if window is None and rounds == WIDEN_AFTER and worst["jerk"] > TARGET_RATIO:
+            tau_min = max(tau_min, tau_full / TARGET_RATIO)  # the short window did not settle
+        slack = FIRST_REPAIR_SLACK if rounds == 1 else (REPAIR_SLACK,) * 3
+        _repair(bb, t, tau, s, gs, ratios, v_scale, a_scale, slack)
 
     assert best is not None
     T, s, sd, sdd, sddd, q, (dq, ddq, dddq), worst, tau = best
@@ -481,7 +502,7 @@ def _range_min(f: np.ndarray, k1: np.ndarray, k2: np.ndarray) -> np.ndarray:
     return out
 
 
-def _repair(bb, t, tau, s, gs, ratios, v_scale, a_scale) -> None:
+def _repair(bb, t, tau, s, gs, ratios, v_scale, a_scale, slack) -> None:
     """Scale the limits down at every node by the worst factor among the samples whose window
     [t - tau, t] of the backbone covered it (those samples form a contiguous range, because the
     window's ends s*(t - tau) and s*(t) increase with t)."""
@@ -493,14 +514,19 @@ def _repair(bb, t, tau, s, gs, ratios, v_scale, a_scale) -> None:
     k1 = np.searchsorted(s_hi, gs, side="left")
     k2 = np.searchsorted(s_lo, gs, side="right")
     # a local stretch of time by k divides velocities by k, accelerations by k^2 and jerks by
-    # k^3: an excess r of the p-th derivative asks for k = r^(1/p), i.e. v / k and a / k^2
-    # (a velocity excess only cuts v)
+    # k^3: an excess r of the p-th derivative asks for k = r^(1/p). A velocity excess cuts v by
+    # k; an acceleration or a jerk excess only a, by r: the backbone's acceleration limit bounds
+    # both of its terms, q' sdd and q'' sd^2, and the jerk of the average is mostly the jump of
+    # the backbone's sdd over the window, so the velocity limit need not follow (cutting it too
+    # cost time and, with the shorter window, rounds)
     for p, r in enumerate(ratios, start=1):
         if not np.any(r > TARGET_RATIO * (1 + 1e-6)):
             continue
-        k = (np.clip(r, TARGET_RATIO, 1e6) / (TARGET_RATIO * (1.0 - REPAIR_SLACK))) ** (1.0 / p)
+        cut = TARGET_RATIO * (1.0 - slack[p - 1])
+        k = (np.clip(r, TARGET_RATIO, 1e6) / cut) ** (1.0 / p)
         f = np.where(r > TARGET_RATIO * (1 + 1e-6), 1.0 / k, 1.0)
         fac = np.minimum(_range_min(f, k1, k2), 1.0)
-        v_scale *= fac
-        if p > 1:
-            a_scale *= fac**2
+        if p == 1:
+            v_scale *= fac
+        else:
+            a_scale *= fac**p
