@@ -66,6 +66,10 @@ class LongArm(ArmModel):
 
         Returns:
             :class:`longarm.ik.pieper.IKResult` with ``q`` of shape (8, 7) or (N, 8, 7) [rad].
+
+        Speed: one pose takes about 3 us once the compiled kernels are loaded, which happens
+        by itself after about 0.2 s of IK work in a process; a servo loop should call
+        ``longarm.ik.jit.load()`` once before it starts (see :mod:`longarm.ik.jit`).
         """
         return self.ik_solver.solve(
             T_world_tool,
