@@ -2,7 +2,7 @@
 
 The residual of a solution q against its pose T is the pose error of FK(q): the distance of the
 tool points [m] and the angle of ``R_fk^T R`` [rad] (the formula of
-:func:`longarm.rotations.matrix_angle_between`). It is evaluated here in DH frame 4, an isometry
+:func:`longarm.geometry.rotations.matrix_angle_between`). It is evaluated here in DH frame 4, an isometry
 away from the world, so that the work splits along the chain::
 
     position:  R_04^T (A(q1..q4) - p) + d7 R_47(q5, q6, q7) e_z

@@ -112,7 +112,7 @@ class ScalarKernel:
         The residual of each valid slot is the FK error of its returned (wrapped) angles,
         evaluated in DH frame 4 (an isometry away from the world): position
         ``R_04^T (A - p) + d7 R_47 e_z`` with A the wrist centre of the FK, and the angle of
-        ``R_47^T M``, ``M = R_04^T R`` (as :func:`longarm.rotations.matrix_angle_between`:
+        ``R_47^T M``, ``M = R_04^T R`` (as :func:`longarm.geometry.rotations.matrix_angle_between`:
         atan2 of half the skew part's norm and half the trace minus one, taken on
         ``Ry(-t6) Rz(-t5) M Rz(-t7)``, which is ``R_47^T M`` conjugated by ``Rz(t7)``). The
         shoulder's terms come from its q1, once; the arm's from q1..q4, once per elbow; the
