@@ -20,9 +20,13 @@ Method (see :func:`retime_joint_path`):
    tau = max_i(2 a_i / j_i) bounds the joint jerk of a full reversal of the acceleration, and
    the default is a little shorter (:data:`WINDOW_FRACTION`): the few reversals that need the
    full window get it by the repair (step 4) cutting the acceleration there.
+   At the two ends, where from rest sdd* jumps by one acceleration limit (a reversal jumps by
+   two), the window is half as long (:data:`END_FRACTION`), blended smoothly into the middle's
+   (:mod:`longarm.trajectory.timing_average`: a centred average with a time-varying half-width
+   w(t) is still closed form).
    The average of a piecewise-quadratic s*(t) is piecewise cubic: s, sd, sdd, sddd at any t are
    closed-form (an antiderivative in extended precision), exact to ~1e-16, and rest to rest
-   (sd = sdd = 0 at both ends) by construction; the duration grows by exactly tau.
+   (sd = sdd = 0 at both ends) by construction; the duration grows by the two ends' half-widths.
 4. **Repair.** The streamed samples are checked (chain rule on the grid's geometry first, then
    on the real geometry at the samples, and finite differences of q). Where a ratio exceeds 1,
    the limits behind it are scaled down on the s-range the window saw (by about the factor the
@@ -40,6 +44,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from longarm.errors import InputError
+from longarm.trajectory.timing_average import Backbone, EndWindow, moving_average
 from longarm.trajectory.timing_reach import greatest_profile
 
 __all__ = ["GeometryFn", "TimingLaw", "retime_joint_path"]
@@ -64,6 +69,14 @@ WINDOW_FRACTION = 0.92
 #: if the jerk still exceeds its target after this many rounds with the shorter default window,
 #: the window widens to the full max_i(2 a_i / j_i)
 WIDEN_AFTER = 4
+#: with the default window, the half-width at the two ends as a fraction of max_i(2 a_i / j_i)
+#: (the middle's is WINDOW_FRACTION / 2 of it): from rest sdd* jumps by one acceleration limit,
+#: not two
+END_FRACTION = 0.25
+#: where the end half-width blends into the middle's: from BLEND_START to BLEND_START +
+#: BLEND_LENGTH (backbone time after the start, before the end), in max_i(2 a_i / j_i)
+BLEND_START = 0.0
+BLEND_LENGTH = 2.0
 _KINDS = ("velocity", "acceleration", "jerk")
 
 
@@ -82,7 +95,7 @@ class TimingLaw:
             same limits ("fd_velocity", "fd_acceleration", "fd_jerk").
         lower_bound: duration of the velocity + acceleration optimum on the same grid, with the
             full limits (no jerk limit): no timing meeting the limits is shorter (up to the grid).
-        window: the averaging window tau [s].
+        window: the averaging window tau in the middle of the path [s] (the ends' is shorter).
         n_grid: nodes of the s-grid; rounds: backbone solves; geometry_calls; solve_time [s].
     """
 
@@ -248,55 +261,6 @@ def _dilate_ends(q1: np.ndarray, q2: np.ndarray, vel: np.ndarray) -> tuple[np.nd
 # -- the timing law: backbone and its moving average ------------------------------------------
 
 
-class _Backbone:
-    """Piecewise-quadratic s*(t) from a profile x on nodes s (constant sdd per stage)."""
-
-    def __init__(self, s: np.ndarray, x: np.ndarray) -> None:
-        x = np.maximum(x, 0.0)
-        x[1:-1] = np.maximum(x[1:-1], 1e-30)
-        sd = np.sqrt(x)
-        h = np.diff(s)
-        self.s, self.sd = s, sd
-        self.u = np.diff(x) / (2.0 * h)
-        dur = 2.0 * h / (sd[1:] + sd[:-1])
-        self.tn = np.concatenate([[0.0], np.cumsum(dur)])
-        self.T = float(self.tn[-1])
-        L = np.longdouble
-        sl, sdl, ul, dl = s[:-1].astype(L), sd[:-1].astype(L), self.u.astype(L), dur.astype(L)
-        stage_int = sl * dl + sdl * dl**2 / 2 + ul * dl**3 / 6
-        self.integ = np.concatenate([[L(0)], np.cumsum(stage_int)])
-        self.S = float(s[-1])
-
-    def eval(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """I(t) (longdouble), s*(t), sd*(t), sdd*(t), continued by rest outside [0, T]."""
-        tc = np.clip(t, 0.0, self.T)
-        k = np.clip(np.searchsorted(self.tn, tc, side="right") - 1, 0, self.s.size - 2)
-        L = np.longdouble
-        r = (tc - self.tn[k]).astype(L)
-        s0, v0, u0 = self.s[k].astype(L), self.sd[k].astype(L), self.u[k].astype(L)
-        integ = self.integ[k] + s0 * r + v0 * r**2 / 2 + u0 * r**3 / 6
-        s = s0 + v0 * r + u0 * r**2 / 2
-        sd = self.sd[k] + self.u[k] * (tc - self.tn[k])
-        sdd = self.u[k].copy()
-        before, after = t <= 0.0, t >= self.T
-        integ = np.where(before, L(0), integ)
-        integ = np.where(after, self.integ[-1] + L(self.S) * (t - self.T).astype(L), integ)
-        s = np.where(before, L(0), np.where(after, L(self.S), s))
-        sd = np.where(before | after, 0.0, sd)
-        sdd = np.where(before | after, 0.0, sdd)
-        return integ, s, sd, sdd
-
-
-def _moving_average(bb: _Backbone, t: np.ndarray, tau: float):
-    """s, sd, sdd, sddd of the window-tau average of the backbone at times t (window [t-tau, t])."""
-    I1, s1, v1, a1 = bb.eval(t)
-    I0, s0, v0, a0 = bb.eval(t - tau)
-    inv = 1.0 / np.longdouble(tau)
-    s = np.asarray((I1 - I0) * inv, dtype=np.float64)
-    sd = np.asarray((s1 - s0) * inv, dtype=np.float64)
-    return s, sd, (v1 - v0) / tau, (a1 - a0) / tau
-
-
 # -- checks -------------------------------------------------------------------------------------
 
 
@@ -350,8 +314,9 @@ def retime_joint_path(
         vel, acc, jerk: (n,) limits > 0 [rad/s, rad/s^2, rad/s^3].
         dt: output sampling step [s].
         n_grid: nodes of the s-grid (before grading towards the ends).
-        window: averaging window tau [s]; default WINDOW_FRACTION * max_i(2 acc_i / jerk_i),
-            widened to the full value if the jerk has not settled after WIDEN_AFTER rounds.
+        window: averaging window tau [s], the same at the ends; default WINDOW_FRACTION *
+            max_i(2 acc_i / jerk_i), widened to the full value if the jerk has not settled after
+            WIDEN_AFTER rounds, and 2 END_FRACTION * max_i(2 acc_i / jerk_i) at the two ends.
         max_rounds: most backbone solves before giving up (the best result so far is returned
             with its ratios, which then may exceed 1).
 
@@ -389,8 +354,10 @@ def retime_joint_path(
     x_full = greatest_profile(
         gs, gq1, gq2, np.broadcast_to(vel, (N, n)), np.broadcast_to(acc, (N, n))
     )
-    lower = _Backbone(gs, x_full).T
+    lower = Backbone(gs, x_full).T
 
+    # the ends' half-width (the default window only), before the in-loop target's widening
+    w_end = math.inf if window is not None else END_FRACTION * tau_full / TARGET_RATIO
     d1, d2 = _dilate_ends(gq1, gq2, vel)
     # start just inside the limits (the in-loop target), the window widened to match
     v_scale = np.full(N, TARGET_RATIO)
@@ -403,13 +370,13 @@ def retime_joint_path(
     while rounds < max_rounds:
         rounds += 1
         x = greatest_profile(gs, d1, d2, vel * v_scale[:, None], acc * a_scale[:, None])
-        bb = _Backbone(gs, x)
-        M = math.ceil((bb.T + tau_min) / dt - 1e-9)
-        T = M * dt
-        tau = T - bb.T
+        bb = Backbone(gs, x)
+        win = _window(bb.T, dt, 0.5 * tau_min, w_end, tau_full)
+        T = bb.T + win.w0 + win.w1
+        M = round(T / dt)
         t = np.arange(M + 1) * dt
         t[-1] = T
-        s, sd, sdd, sddd = _moving_average(bb, t, tau)
+        s, sd, sdd, sddd, s_lo, s_hi = moving_average(bb, t - win.w0, win)
         s = np.clip(np.maximum.accumulate(s), 0.0, S)
         s[0], s[-1] = 0.0, S
         sd[0] = sd[-1] = sdd[0] = sdd[-1] = 0.0
@@ -431,7 +398,7 @@ def retime_joint_path(
                 ratios[i] = np.maximum(ratios[i], fd[i])
         history.append((T, dict(worst)))
         if exact is not None:
-            cand = (T, s, sd, sdd, sddd, q, exact, worst, tau)
+            cand = (T, s, sd, sdd, sddd, q, exact, worst, 2.0 * win.wm)
             if max(worst.values()) <= 1.0:
                 best = cand
                 break
@@ -440,7 +407,7 @@ def retime_joint_path(
         if window is None and rounds == WIDEN_AFTER and worst["jerk"] > TARGET_RATIO:
             tau_min = max(tau_min, tau_full / TARGET_RATIO)  # the short window did not settle
         slack = FIRST_REPAIR_SLACK if rounds == 1 else (REPAIR_SLACK,) * 3
-        _repair(bb, t, tau, s, gs, ratios, v_scale, a_scale, slack)
+        _repair(s_lo, s_hi, gs, ratios, v_scale, a_scale, slack)
 
     assert best is not None
     T, s, sd, sdd, sddd, q, (dq, ddq, dddq), worst, tau = best
@@ -466,6 +433,18 @@ def retime_joint_path(
         solve_time=time.perf_counter() - t_start,
         history=tuple(history),
     )
+
+
+def _window(T_bb: float, dt: float, wm: float, w_end: float, tau_full: float) -> EndWindow:
+    """The half-width w(t) for a backbone of duration T_bb: ``min(w_end, wm)`` at the start,
+    ``wm`` in the middle, at the end what makes the duration a multiple of dt (>= the start's);
+    constant (but for the rounding) when the path is too short for the two blends."""
+    b0, d = BLEND_START * tau_full, BLEND_LENGTH * tau_full
+    w0 = min(w_end, wm)
+    if 2.0 * (b0 + d) > T_bb:
+        w0 = wm
+    T = math.ceil((T_bb + 2.0 * w0) / dt - 1e-9) * dt
+    return EndWindow(w0, wm, T - T_bb - w0, b0, T_bb - b0, d)
 
 
 def _fd_ratios(q: np.ndarray, dt: float, lim: np.ndarray) -> list[np.ndarray]:
@@ -502,14 +481,10 @@ def _range_min(f: np.ndarray, k1: np.ndarray, k2: np.ndarray) -> np.ndarray:
     return out
 
 
-def _repair(bb, t, tau, s, gs, ratios, v_scale, a_scale, slack) -> None:
+def _repair(s_lo, s_hi, gs, ratios, v_scale, a_scale, slack) -> None:
     """Scale the limits down at every node by the worst factor among the samples whose window
-    [t - tau, t] of the backbone covered it (those samples form a contiguous range, because the
-    window's ends s*(t - tau) and s*(t) increase with t)."""
-    _, s_hi, _, _ = bb.eval(t)
-    _, s_lo, _, _ = bb.eval(t - tau)
-    s_lo = np.asarray(s_lo, dtype=np.float64)
-    s_hi = np.asarray(s_hi, dtype=np.float64)
+    [s_lo, s_hi] of the backbone covered it (those samples form a contiguous range, because the
+    window's ends s*(t - w) and s*(t + w) increase with t, |w'| < 1)."""
     # samples covering node j: s_lo[k] <= gs[j] <= s_hi[k]
     k1 = np.searchsorted(s_hi, gs, side="left")
     k2 = np.searchsorted(s_lo, gs, side="right")
