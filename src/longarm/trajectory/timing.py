@@ -21,7 +21,8 @@ Method (see :func:`retime_joint_path`):
    the default is a little shorter (:data:`WINDOW_FRACTION`): the few reversals that need the
    full window get it by the repair (step 4) cutting the acceleration there.
    At the two ends, where from rest sdd* jumps by one acceleration limit (a reversal jumps by
-   two), the window is half as long (:data:`END_FRACTION`), blended smoothly into the middle's
+   two), the window is half as long (:data:`END_FRACTION`), or shorter where the path's q' is
+   small there (:data:`END_CANDIDATES`), blended smoothly into the middle's
    (:mod:`longarm.trajectory.timing_average`: a centred average with a time-varying half-width
    w(t) is still closed form).
    The average of a piecewise-quadratic s*(t) is piecewise cubic: s, sd, sdd, sddd at any t are
@@ -77,6 +78,14 @@ END_FRACTION = 0.25
 #: BLEND_LENGTH (backbone time after the start, before the end), in max_i(2 a_i / j_i)
 BLEND_START = 0.0
 BLEND_LENGTH = 2.0
+#: shorter end half-widths tried (fractions as END_FRACTION's, ascending): each end takes the
+#: first that passes :func:`_choose_ends` (where the path starts from rest with q' = 0, the
+#: jump of sdd* the window smooths meets a small q', and a shorter window costs little jerk)
+END_CANDIDATES = (0.1, 0.15, 0.2)
+#: a shorter end half-width passes if its jerk near that end is at most this factor over
+#: END_FRACTION's: the repair then cuts the acceleration limit there by the excess, which on the
+#: paper's path costs less time than the longer window (measured; 1.5 did not converge)
+END_JERK_FACTOR = 1.25
 _KINDS = ("velocity", "acceleration", "jerk")
 
 
@@ -357,7 +366,7 @@ def retime_joint_path(
     lower = Backbone(gs, x_full).T
 
     # the ends' half-width (the default window only), before the in-loop target's widening
-    w_end = math.inf if window is not None else END_FRACTION * tau_full / TARGET_RATIO
+    w_ends = (math.inf, math.inf)
     d1, d2 = _dilate_ends(gq1, gq2, vel)
     # start just inside the limits (the in-loop target), the window widened to match
     v_scale = np.full(N, TARGET_RATIO)
@@ -371,7 +380,9 @@ def retime_joint_path(
         rounds += 1
         x = greatest_profile(gs, d1, d2, vel * v_scale[:, None], acc * a_scale[:, None])
         bb = Backbone(gs, x)
-        win = _window(bb.T, dt, 0.5 * tau_min, w_end, tau_full)
+        if rounds == 1 and window is None:
+            w_ends = _choose_ends(bb, (gs, gq1, gq2, gq3), lim, 0.5 * tau_min, tau_full, dt)
+        win = _window(bb.T, dt, 0.5 * tau_min, w_ends, tau_full)
         T = bb.T + win.w0 + win.w1
         M = round(T / dt)
         t = np.arange(M + 1) * dt
@@ -435,16 +446,53 @@ def retime_joint_path(
     )
 
 
-def _window(T_bb: float, dt: float, wm: float, w_end: float, tau_full: float) -> EndWindow:
-    """The half-width w(t) for a backbone of duration T_bb: ``min(w_end, wm)`` at the start,
-    ``wm`` in the middle, at the end what makes the duration a multiple of dt (>= the start's);
-    constant (but for the rounding) when the path is too short for the two blends."""
+def _window(
+    T_bb: float, dt: float, wm: float, w_ends: tuple[float, float], tau_full: float
+) -> EndWindow:
+    """The half-width w(t) for a backbone of duration T_bb: ``min(w_ends[0], wm)`` at the
+    start, ``wm`` in the middle, at the end ``min(w_ends[1], wm)`` and what makes the duration
+    a multiple of dt; constant (but for the rounding) when the path is too short for the two
+    blends."""
     b0, d = BLEND_START * tau_full, BLEND_LENGTH * tau_full
-    w0 = min(w_end, wm)
+    w0, w1 = min(w_ends[0], wm), min(w_ends[1], wm)
     if 2.0 * (b0 + d) > T_bb:
-        w0 = wm
-    T = math.ceil((T_bb + 2.0 * w0) / dt - 1e-9) * dt
+        w0 = w1 = wm
+    T = math.ceil((T_bb + w0 + w1) / dt - 1e-9) * dt
     return EndWindow(w0, wm, T - T_bb - w0, b0, T_bb - b0, d)
+
+
+def _choose_ends(bb, grid, lim, wm, tau_full, dt) -> tuple[float, float]:
+    """Per end, the shortest half-width of END_CANDIDATES (else END_FRACTION's) whose samples
+    near that end, checked with the grid's geometry on the first backbone, keep the jerk
+    within END_JERK_FACTOR times END_FRACTION's (or the target)."""
+    gs, gq1, gq2, gq3 = grid
+    b0, d = BLEND_START * tau_full, BLEND_LENGTH * tau_full
+    safe = END_FRACTION * tau_full / TARGET_RATIO
+    if 2.0 * (b0 + d) > bb.T:
+        return safe, safe
+    h = max(dt, 4e-3)  # the window's jerk ramps last >= 2 w: a coarse check suffices
+    out = []
+    for side in (0, 1):
+        worst = math.inf
+        for frac in (END_FRACTION, *END_CANDIDATES):
+            w = min(frac * tau_full / TARGET_RATIO, wm)
+            if side == 0:
+                win = EndWindow(w, wm, wm, b0, bb.T - b0, d)
+                t = np.arange(-w, b0 + d, h)
+            else:
+                win = EndWindow(wm, wm, w, b0, bb.T - b0, d)
+                t = bb.T + w - np.arange(0.0, w + b0 + d, h)
+            s, sd, sdd, sddd, _, _ = moving_average(bb, t, win)
+            p1, p2, p3 = _proxy_geometry(gs, gq1, gq2, gq3, np.clip(s, 0.0, bb.S))
+            rates = _rates(p1, p2, p3, sd, sdd, sddd)
+            r = float(np.max(_ratio(rates[2], lim[2])))
+            if frac == END_FRACTION:
+                worst, w_side = END_JERK_FACTOR * max(r, TARGET_RATIO), w
+            elif r <= worst:
+                w_side = w
+                break
+        out.append(w_side)
+    return out[0], out[1]
 
 
 def _fd_ratios(q: np.ndarray, dt: float, lim: np.ndarray) -> list[np.ndarray]:

@@ -96,11 +96,14 @@ def moving_average(bb: Backbone, t: np.ndarray, win: EndWindow):
     Ih, sh, vh, ah = bb.eval(t + w)
     Il, sl, vl, al = bb.eval(t - w)
     L = np.longdouble
-    two_w = 2.0 * w.astype(L)
-    s = (Ih - Il) / two_w
+    s = (Ih - Il) / (2.0 * w.astype(L))
+    f = np.float64
+    # the trapezoid minus the mean: small, from a difference in extended precision
+    ms = np.asarray(sh + sl - 2.0 * s, dtype=f)
+    ds = np.asarray(sh - sl, dtype=f)
+    two_w = 2.0 * w
     dh, dl = 1.0 + w1, 1.0 - w1
-    ms = sh + sl - 2.0 * s  # longdouble, small: the trapezoid minus the mean
-    sd = ((sh - sl) + w1 * ms) / two_w
+    sd = (ds + w1 * ms) / two_w
     sdd = (vh * dh**2 - vl * dl**2 + w2 * ms - 4.0 * w1 * sd) / two_w
     sddd = (
         ah * dh**3
@@ -110,12 +113,11 @@ def moving_average(bb: Backbone, t: np.ndarray, win: EndWindow):
         - 6.0 * w1 * sdd
         - 6.0 * w2 * sd
     ) / two_w
-    f = np.float64
     return (
         np.asarray(s, dtype=f),
-        np.asarray(sd, dtype=f),
-        np.asarray(sdd, dtype=f),
-        np.asarray(sddd, dtype=f),
+        sd,
+        sdd,
+        sddd,
         np.asarray(sl, dtype=f),
         np.asarray(sh, dtype=f),
     )
