@@ -238,7 +238,9 @@ def _build_grid(
     return np.unique(np.concatenate([s, ends]))
 
 
-END_ZONE = 0.025
+#: where the end zones end (see :func:`_dilate_ends`); 0.025 before the ends had their own
+#: shorter window, 0.01 no longer converges on the so3 path
+END_ZONE = 0.015
 
 
 def _dilate_ends(q1: np.ndarray, q2: np.ndarray, vel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
