@@ -13,6 +13,7 @@ from longarm.errors import (
     LongArmError,
     PathContinuityError,
     RobotDataError,
+    SingularStartError,
     UnreachableError,
     WaypointError,
 )
@@ -60,6 +61,7 @@ __all__ = [
     "RobotData",
     "RobotDataError",
     "SingularApproach",
+    "SingularStartError",
     "Singularity",
     "ToolPath",
     "TrajectoryReport",

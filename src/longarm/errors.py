@@ -21,6 +21,7 @@ __all__ = [
     "OutputError",
     "PathContinuityError",
     "RobotDataError",
+    "SingularStartError",
     "UnreachableError",
     "WaypointError",
 ]
@@ -107,6 +108,20 @@ class PathContinuityError(LongArmError, RuntimeError):
         self.sample = sample
         self.joint = joint
         self.step = step
+
+
+class SingularStartError(PathContinuityError):
+    """The path starts on a singularity (a free joint angle) and leaves it with another free
+    angle than the given start configuration's: the tool would have to wait while the free
+    joint turns (a self-motion).
+
+    Attributes:
+        departs: (7,) the start configuration with the free angle the path leaves with [rad].
+    """
+
+    def __init__(self, message: str, *, sample: int, joint: int, step: float, departs: Any) -> None:
+        super().__init__(message, sample=sample, joint=joint, step=step)
+        self.departs = departs
 
 
 class MeshcatServerError(LongArmError, RuntimeError):

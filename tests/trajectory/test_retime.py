@@ -116,3 +116,32 @@ def test_crane_move_on_the_joint1_axis_retimes_within_limits(arm):
     tr = arm.retime(path, 0.0)
     assert tr.report.feasible and np.all(tr.dq[:, 0] == 0.0) and np.all(np.isfinite(tr.dddq))
     assert tr.t[-1] < path.duration
+
+
+def test_a_start_on_the_column_axis_plans_the_self_motion(arm):
+    """From above the column outwards, starting from q1 = 0: the path leaves the joint-1 axis
+    along +y, so q1 must first turn a quarter: the tool waits at its start pose while it does
+    (a self-motion, timed within every limit), then follows the path; the report says so."""
+    from longarm import SingularStartError, Waypoint
+
+    down = [0.0, 1.0, 0.0, 0.0]
+    path = BSplinePath([Waypoint([0.0, 0.0, 9.0], down), Waypoint([0.0, 3.0, 9.0], down)], 10.0)
+    T0 = path.at(np.zeros(1)).T_world_tool[0]
+    q0 = arm.ik(T0, 0.0).q[0]
+    assert q0[0] == 0.0
+    with pytest.raises(SingularStartError, match="starts on a singularity") as err:
+        arm.joint_trajectory(path.sample(1e-3), 0.0, q0, path=path)
+    assert abs(abs(err.value.departs[0]) - np.pi / 2) < 1e-9
+    tr = arm.retime(path, 0.0, q_start=q0)
+    waiting = tr.path_time == 0.0
+    assert waiting.sum() > 1000  # the tool waits for seconds
+    assert np.abs(arm.fk(tr.q[waiting]) - T0).max() < ON_PATH_TOL
+    assert np.abs(arm.fk(tr.q) - path.at(tr.path_time).T_world_tool).max() < ON_PATH_TOL
+    assert tr.q[0, 0] == 0.0 and abs(abs(tr.q[waiting][-1, 0]) - np.pi / 2) < 1e-9
+    assert tr.report.feasible and any("self-motion" in n for n in tr.report.notes)
+    d, dt = arm.robot_data, 1e-3
+    q = tr.q[:-1]
+    assert np.allclose(np.diff(tr.t)[:-1], dt, atol=1e-12)
+    for k, lim in ((1, d.velocity_limits), (2, d.acceleration_limits), (3, d.jerk_limits)):
+        assert np.max(np.abs(np.diff(q, k, axis=0)) / dt**k / lim) <= 1 + RATIO_TOL
+    assert np.max(np.abs(tr.dddq) / d.jerk_limits) <= 1 + RATIO_TOL

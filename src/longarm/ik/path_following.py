@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from longarm._util.checks import as_finite_array, as_transform
-from longarm.errors import InputError, JointLimitError, PathContinuityError
+from longarm.errors import InputError, JointLimitError, PathContinuityError, SingularStartError
 from longarm.ik.pieper import BRANCH_LABELS, Singularity, branch_index, wrap_angle
 
 if TYPE_CHECKING:
@@ -333,14 +333,17 @@ def solve_path_refined(
                     q_start = departs
                     break
                 if _held_until(path, k):
-                    raise PathContinuityError(
+                    leaves = solve_path(ik, T[k::-1], q2, q_start, max_step=FAMILY_SWITCH_STEP)
+                    raise SingularStartError(
                         f"the path starts on a singularity and leaves it with joint {j + 1} at "
                         f"{path.q[k, j]:.4g} rad, {path.step[k]:.4g} rad from q_start's: start "
-                        f"there (q_start with q{j + 1} = {path.q[k, j]:.6g}), or give no q_start "
-                        "(the turn of the free joint with the tool standing still is not planned)",
+                        f"there (q_start with q{j + 1} = {path.q[k, j]:.6g}), give no q_start, or "
+                        "re-time the path (arm.retime plans the turn of the free joint with the "
+                        "tool standing still)",
                         sample=int(k),
                         joint=j + 1,
                         step=float(path.step[k]),
+                        departs=leaves.q[-1],
                     )
                 raise PathContinuityError(
                     f"the path crosses a singularity exactly near path time {a:.9g} s: joint "

@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from longarm.errors import InputError, LongArmError, UnreachableError
+from longarm.errors import InputError, LongArmError, SingularStartError, UnreachableError
 from longarm.ik.path_following import FAMILY_SWITCH_STEP, solve_path_refined
 from longarm.ik.reachability import explain_unreachable
 from longarm.trajectory.joint_trajectory import (
@@ -37,6 +37,7 @@ from longarm.trajectory.joint_trajectory import (
     take_samples,
     trajectory_report,
 )
+from longarm.trajectory.self_motion import plan_self_motion, rates_of
 from longarm.trajectory.timing import TimingLaw, retime_joint_path
 
 if TYPE_CHECKING:
@@ -225,6 +226,44 @@ def retime(
     notes: tuple[str, ...] = ()
     if q_start is None:
         q_start, notes = choose_start(arm, solver, path, q2)
+    try:
+        law, jr, samples = _timed(arm, solver, path, q2, q_start, dt)
+    except SingularStartError as exc:
+        if not isinstance(q_start, np.ndarray | list | tuple):
+            raise
+        # the tool waits at its start pose while the free joint turns to the angle the path
+        # leaves with, then follows the path: two rest-to-rest laws joined at rest
+        T0 = path.at(np.zeros(1)).T_world_tool[0]
+        q_from = np.asarray(q_start, dtype=np.float64)
+        turn, q_turn = plan_self_motion(arm, solver, T0, q2, q_from, exc.departs, dt=dt)
+        law, jr, samples = _timed(arm, solver, path, q2, q_turn[-1], dt)
+        j = int(np.argmax(np.abs(q_turn[-1] - q_from)))
+        notes = (
+            *notes,
+            f"self-motion: the tool waits at its start pose for {turn.duration:.3f} s while "
+            f"joint {j + 1} turns from {q_from[j]:.4g} to {q_turn[-1, j]:.4g} rad (the path "
+            "starts on a singularity and leaves it with that angle)",
+        )
+        return _joined(arm, path, q2, turn, q_turn, law, jr, notes, dt)
+    ratio = max(law.worst_ratio.values()) if law.worst_ratio else float("nan")
+    notes = (
+        *notes,
+        f"re-timed: {law.duration:.3f} s (the path's own timing: {path.duration:.3f} s); worst "
+        f"limit ratio {ratio:.4f} (analytic rates and finite differences of q at {dt:g} s)",
+    )
+    return _trajectory(arm, q2, law.t, jr, law, samples, law.s, notes)
+
+
+def _timed(
+    arm: ArmModel,
+    solver: PieperIK,
+    path: ToolPath,
+    q2: float,
+    q_start: np.ndarray | str,
+    dt: float,
+) -> tuple[TimingLaw, JointRates, PathSamples]:
+    """The timing law along the path from ``q_start``, the joint rates and the path samples at
+    its output samples."""
     geometry = PathGeometry(arm, solver, path, q2, q_start)
     data = arm.robot_data
     free = list(FREE_JOINTS)
@@ -233,37 +272,49 @@ def retime(
         q, d1, d2, d3 = geometry(s)
         return q[:, free], d1[:, free], d2[:, free], d3[:, free]
 
-    law: TimingLaw = retime_joint_path(
-        free_geometry,
-        float(path.duration),
-        data.velocity_limits[free],
-        data.acceleration_limits[free],
-        data.jerk_limits[free],
-        dt=dt,
-    )
+    limits = (data.velocity_limits[free], data.acceleration_limits[free], data.jerk_limits[free])
+    law: TimingLaw = retime_joint_path(free_geometry, float(path.duration), *limits, dt=dt)
+    if not max(law.worst_ratio.values()) <= 1.0:
+        # not settled within its rounds: the conservative window (the full 2a/j everywhere,
+        # ends included) before giving up; the report then says what still fails
+        full = float(np.max(2.0 * limits[1] / limits[2]))
+        safe = retime_joint_path(free_geometry, float(path.duration), *limits, dt=dt, window=full)
+        if max(safe.worst_ratio.values()) < max(law.worst_ratio.values()):
+            law = safe
     s_out = law.s
     if geometry.last is not None and np.array_equal(geometry.last[0], s_out):
         jr = geometry.last[1]
     else:
         jr = geometry.rates(s_out)
-    n = s_out.shape[0]
-    dq = np.zeros((n, 7))
-    ddq = np.zeros((n, 7))
-    dddq = np.zeros((n, 7))
-    dq[:, free], ddq[:, free], dddq[:, free] = law.dq, law.ddq, law.dddq
     cached = geometry.last_samples
     samples = (
         cached[1] if cached is not None and np.array_equal(cached[0], s_out) else path.at(s_out)
     )
-    ratio = max(law.worst_ratio.values()) if law.worst_ratio else float("nan")
-    notes = (
-        *notes,
-        f"re-timed: {law.duration:.3f} s (the path's own timing: {path.duration:.3f} s); worst "
-        f"limit ratio {ratio:.4f} (analytic rates and finite differences of q at {dt:g} s)",
-    )
-    report = trajectory_report(arm, law.t, jr, dq, ddq, dddq, samples.T_world_tool, notes=notes)
+    return law, jr, samples
+
+
+def _rates_array(law: TimingLaw) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    n = law.s.shape[0]
+    out = [np.zeros((n, 7)) for _ in range(3)]
+    for x, y in zip(out, (law.dq, law.ddq, law.dddq), strict=True):
+        x[:, list(FREE_JOINTS)] = y
+    return out[0], out[1], out[2]
+
+
+def _trajectory(
+    arm: ArmModel,
+    q2: float,
+    t: np.ndarray,
+    jr: JointRates,
+    law: TimingLaw,
+    samples: PathSamples,
+    path_time: np.ndarray,
+    notes: tuple[str, ...],
+) -> JointTrajectory:
+    dq, ddq, dddq = _rates_array(law)
+    report = trajectory_report(arm, t, jr, dq, ddq, dddq, samples.T_world_tool, notes=notes)
     return JointTrajectory(
-        t=law.t,
+        t=t,
         q=jr.q,
         dq=dq,
         ddq=ddq,
@@ -273,5 +324,50 @@ def retime(
         rates=jr.rates,
         samples=samples,
         report=report,
-        path_time=s_out,
+        path_time=path_time,
+    )
+
+
+def _joined(
+    arm: ArmModel,
+    path: ToolPath,
+    q2: float,
+    turn: TimingLaw,
+    q_turn: np.ndarray,
+    law: TimingLaw,
+    jr: JointRates,
+    notes: tuple[str, ...],
+    dt: float,
+) -> JointTrajectory:
+    """The self-motion then the path, joined at rest (the path's first sample dropped)."""
+    m = turn.t.shape[0]
+    t = np.concatenate([turn.t, turn.t[-1] + law.t[1:]])
+    q = np.concatenate([q_turn, jr.q[1:]])
+    path_time = np.concatenate([np.zeros(m), law.s[1:]])
+    parts = [_rates_array(turn), _rates_array(law)]
+    dq, ddq, dddq = (np.concatenate([parts[0][i], parts[1][i][1:]]) for i in range(3))
+    branch = np.concatenate([np.full(m, jr.path.branch[0]), jr.path.branch[1:]])
+    switches = tuple((k + m - 1, a, b) for k, a, b in jr.path.switches)
+    joined = rates_of(arm, q, branch, jr.path.labels, switches)
+    samples = path.at(path_time)
+    worst = max(max(turn.worst_ratio.values()), max(law.worst_ratio.values()))
+    notes = (
+        *notes,
+        f"re-timed: {t[-1]:.3f} s in all, {law.duration:.3f} s along the path (its own timing: "
+        f"{path.duration:.3f} s); worst limit ratio {worst:.4f} (analytic rates and finite "
+        f"differences of q at {dt:g} s)",
+    )
+    report = trajectory_report(arm, t, joined, dq, ddq, dddq, samples.T_world_tool, notes=notes)
+    return JointTrajectory(
+        t=t,
+        q=q,
+        dq=dq,
+        ddq=ddq,
+        dddq=dddq,
+        q2=q2,
+        branch=branch,
+        rates=joined.rates,
+        samples=samples,
+        report=report,
+        path_time=path_time,
     )
