@@ -126,17 +126,22 @@ def _sigma_min_search(
     With F = |J^-1|_F (Frobenius), 1/F <= sigma_min <= sqrt(6)/F. The global minimum is at most
     U = min sqrt(6)/F, so only samples with 1/F <= U can hold it. A sample with
     sqrt(6)/F < sigma_warn is certainly below the warning level and one with 1/F >= sigma_warn
-    certainly not: only those in between, and the candidates for the minimum, get an SVD.
+    certainly not: only those in between are decided (by the least eigenvalue of J^T J), and
+    only the candidates for the minimum get an SVD.
     """
     with np.errstate(divide="ignore", invalid="ignore"):
         lower, upper = 1.0 / F, np.sqrt(6.0) / F
     lower = np.nan_to_num(lower, nan=0.0)
     upper = np.nan_to_num(upper, nan=0.0)
     below = upper < sigma_warn
-    ambiguous = (lower < sigma_warn) & ~below
-    cand = np.flatnonzero((lower <= np.min(upper)) | ambiguous)
+    ambiguous = np.flatnonzero((lower < sigma_warn) & ~below)
+    cand = np.flatnonzero(lower <= np.min(upper))
     sig = np.linalg.svd(rates.jacobian(FREE_JOINTS, cand), compute_uv=False)[:, -1]
     k = int(np.argmin(sig))
+    if ambiguous.size:  # which side of the warning level: the least eigenvalue of J^T J
+        J = rates.jacobian(FREE_JOINTS, ambiguous)
+        lam = np.linalg.eigvalsh(np.einsum("nki,nkj->nij", J, J))[:, 0]
+        below[ambiguous] = lam < sigma_warn**2
     below[cand] = sig < sigma_warn
     return int(cand[k]), float(sig[k]), np.flatnonzero(below)
 
