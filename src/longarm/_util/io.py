@@ -164,6 +164,21 @@ def _is_under(path: Path, root: str) -> bool:
     return path == Path(root) or Path(root) in path.parents
 
 
+def _locate(
+    target: str | Path, label: str, name: str | None
+) -> tuple[Path, Path, Callable[..., OutputError]]:
+    """``target`` as an absolute path, its real path (links resolved), and a maker of the
+    :class:`OutputError` that names it (``fail(message, reason, errno=None)``)."""
+    path = Path(os.path.abspath(target))
+
+    def fail(message: str, reason: str, err: int | None = None) -> OutputError:
+        return OutputError(
+            f"{label} {target}: {message}", path=path, reason=reason, errno=err, field=name
+        )
+
+    return path, Path(os.path.realpath(path)), fail
+
+
 def check_output_dir(
     target: str | Path,
     *,
@@ -185,15 +200,7 @@ def check_output_dir(
             (read-only file system, no permission): a probe folder is created and removed to
             find out.
     """
-    label = name or "output folder"
-    path = Path(os.path.abspath(target))
-    real = Path(os.path.realpath(path))
-
-    def fail(message: str, reason: str, err: int | None = None) -> OutputError:
-        return OutputError(
-            f"{label} {target}: {message}", path=path, reason=reason, errno=err, field=name
-        )
-
+    path, real, fail = _locate(target, name or "output folder", name)
     for root in SPECIAL_ROOTS:
         if _is_under(real, root):
             raise fail(
@@ -251,15 +258,7 @@ def check_output_file(target: str | Path, *, name: str | None = None) -> Path:
     Raises:
         OutputError: naming the file (as ``name``, e.g. ``"--html"``) and the reason.
     """
-    label = name or "output file"
-    path = Path(os.path.abspath(target))
-    real = Path(os.path.realpath(path))
-
-    def fail(message: str, reason: str, err: int | None = None) -> OutputError:
-        return OutputError(
-            f"{label} {target}: {message}", path=path, reason=reason, errno=err, field=name
-        )
-
+    _, real, fail = _locate(target, name or "output file", name)
     for root in SPECIAL_ROOTS:
         if _is_under(real, root):
             raise fail(f"is on the special file system {root}; choose a file on a disk", root)

@@ -33,7 +33,6 @@ from longarm.trajectory.rates import WristRates
 from longarm.trajectory.report import (
     SIGMA_MIN_WARN,
     TrajectoryReport,
-    length_scale,
     position_violations,
     rate_violations,
     singular_approaches,
@@ -345,7 +344,7 @@ def trajectory_report(
         + rate_violations(t, ddq, acc, "acceleration")
         + rate_violations(t, dddq, jerk, "jerk")
     )
-    sigma_warn = SIGMA_MIN_WARN * length_scale(data)
+    sigma_warn = SIGMA_MIN_WARN * data.length_scale
     k_min, sigma_lowest, near = _sigma_min_search(jr.rates, jr.inverse_frobenius, sigma_warn)
     mask = np.zeros(t.shape[0], dtype=bool)
     mask[near] = True

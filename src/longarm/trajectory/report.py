@@ -26,7 +26,6 @@ __all__ = [
     "SingularApproach",
     "TrajectoryReport",
     "advice",
-    "length_scale",
     "position_violations",
     "rate_violations",
     "singular_approaches",
@@ -341,7 +340,7 @@ def singular_approaches(
 ) -> tuple[SingularApproach, ...]:
     off = robot.dh_array[:, 0]
     vel_lim = robot.velocity_limits
-    close_m = CLOSE_M * length_scale(robot)
+    close_m = CLOSE_M * robot.length_scale
     speed = np.abs(dq)
     median = np.median(speed, axis=0)
     out = []
@@ -360,12 +359,6 @@ def singular_approaches(
 def _angle_to_singular(theta: np.ndarray) -> np.ndarray:
     """Angle from theta to the nearest multiple of pi (where sin(theta) = 0) [rad]."""
     return np.arcsin(np.clip(np.abs(np.sin(theta)), 0.0, 1.0))
-
-
-def length_scale(robot: RobotData) -> float:
-    """The robot's reach over the built-in arm's (:attr:`RobotData.length_scale`): the factor
-    that scales the absolute distance thresholds [1]."""
-    return robot.length_scale
 
 
 def windows(t: np.ndarray, mask: np.ndarray) -> tuple[tuple[float, float], ...]:

@@ -79,7 +79,6 @@ class PathGeometry:
         self.q_start = q_start
         self.last: tuple[np.ndarray, JointRates] | None = None
         self.last_samples: tuple[np.ndarray, PathSamples] | None = None
-        self.calls = 0
 
     def rates(self, s: np.ndarray) -> JointRates:
         """q, q', q'' (path-time derivatives) at sorted path times, refining locally where a
@@ -108,7 +107,6 @@ class PathGeometry:
         )
         if not asked.all():
             jr = take_samples(jr, np.flatnonzero(asked))
-        self.calls += 1
         return jr
 
     def __call__(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
