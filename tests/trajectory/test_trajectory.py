@@ -257,11 +257,17 @@ def test_a_fast_near_singular_pass_is_refined_not_refused(arm):
     assert tr.report.tcp_error_m < FK_TOL_M
 
 
-def test_sigma_min_and_near_singular_windows_match_a_full_svd(paper_trajectory):
-    """The report's bounded search gives what an SVD of every sample gives."""
+@pytest.mark.parametrize("orientation", ["axis-angle", "so3"])
+def test_sigma_min_and_near_singular_windows_match_a_full_svd(arm, paper_trajectory, orientation):
+    """The report's bounded search gives what an SVD of every sample gives (the axis-angle
+    minimum sits at the near-singular wrist pass; the so3 path's is far from any)."""
     from longarm.trajectory.report import windows
 
-    tr = paper_trajectory
+    if orientation == "axis-angle":
+        tr = paper_trajectory
+    else:
+        path = BSplinePath(paper_waypoints(), duration=12.0, orientation="so3")
+        tr = arm.joint_trajectory(path.sample(2e-3), 0.0, "front/up/noflip")
     sigma = tr.sigma_min  # (N,) by SVD of every sample
     rep = tr.report
     assert rep.sigma_min == sigma.min() and rep.t_sigma_min == tr.t[np.argmin(sigma)]

@@ -8,7 +8,8 @@ and the trajectory evaluated at the 1 kHz output rate.
   limits; its work includes the IK on its grids and at every output sample.
 - **toppra** (TOPP-RA, ``ParametrizeConstAccel``, as its docs set it up): velocity and
   acceleration limits only (toppra has no jerk limits); its work is the IK at the path's own
-  1 ms samples (12,001), its ``SplineInterpolator`` through them, the parametrisation on
+  1 ms samples (12,001: the joint angles only, no rates or report), its ``SplineInterpolator``
+  through them, the parametrisation on
   ``--gridpoints`` points and the evaluation at 1 kHz. Its duration is the velocity+acceleration
   optimum on this path: a lower bound for any jerk-limited timing.
 
@@ -89,9 +90,10 @@ def toppra_job(arm: LongArm, path: BSplinePath, dt: float, gridpoints: int) -> A
     from toppra import algorithm, constraint
 
     d = arm.robot_data
-    s = path.sample(1e-3).t
-    tr = arm.joint_trajectory(path.at(s), 0.0, BRANCH)
-    q = np.column_stack([tr.q[:, FREE], s])
+    samples = path.sample(1e-3)
+    q_path = arm.ik_path(samples.T_world_tool, 0.0, BRANCH)  # q only: what its spline needs
+    s = samples.t
+    q = np.column_stack([q_path[:, FREE], s])
     v = np.append(d.velocity_limits[FREE], S_SPEED_CAP)
     a = np.append(d.acceleration_limits[FREE], S_ACCEL_CAP)
     inst = algorithm.TOPPRA(

@@ -116,17 +116,21 @@ class JointTrajectory:
         return np.linalg.svd(self.jacobian, compute_uv=False)[:, -1]
 
 
+#: Samples whose SVD bounds the minimum of sigma_min before the candidates are chosen.
+SIGMA_PROBES = 32
+
+
 def _sigma_min_search(
     rates: WristRates, F: np.ndarray, sigma_warn: float
 ) -> tuple[int, float, np.ndarray]:
     """The sample of the smallest sigma_min(J), its value, and the samples below
     ``sigma_warn``, exactly, with SVDs of only the samples that can matter.
 
-    With F = |J^-1|_F (Frobenius), 1/F <= sigma_min <= sqrt(6)/F. The global minimum is at most
-    U = min sqrt(6)/F, so only samples with 1/F <= U can hold it. A sample with
+    With F = |J^-1|_F (Frobenius), 1/F <= sigma_min <= U = sqrt(6)/F. A sample with
     sqrt(6)/F < sigma_warn is certainly below the warning level and one with 1/F >= sigma_warn
-    certainly not: only those in between are decided (by the least eigenvalue of J^T J), and
-    only the candidates for the minimum get an SVD.
+    certainly not: only those in between are decided (by the least eigenvalue of J^T J). The
+    SVDs of the :data:`SIGMA_PROBES` samples with the least U give an exact bound B >= the
+    minimum; only the samples with 1/F <= B can hold it, and only they get an SVD.
     """
     with np.errstate(divide="ignore", invalid="ignore"):
         lower, upper = 1.0 / F, np.sqrt(6.0) / F
@@ -134,7 +138,12 @@ def _sigma_min_search(
     upper = np.nan_to_num(upper, nan=0.0)
     below = upper < sigma_warn
     ambiguous = np.flatnonzero((lower < sigma_warn) & ~below)
-    cand = np.flatnonzero(lower <= np.min(upper))
+    # an exact upper bound on the minimum: the least sigma_min of the samples that have the
+    # least upper bounds; only samples with 1/F below it can hold the minimum
+    probe = upper.size if upper.size <= SIGMA_PROBES else SIGMA_PROBES
+    first = np.argpartition(upper, probe - 1)[:probe]
+    bound = np.linalg.svd(rates.jacobian(FREE_JOINTS, first), compute_uv=False)[:, -1].min()
+    cand = np.union1d(first, np.flatnonzero(lower <= bound))
     sig = np.linalg.svd(rates.jacobian(FREE_JOINTS, cand), compute_uv=False)[:, -1]
     k = int(np.argmin(sig))
     if ambiguous.size:  # which side of the warning level: the least eigenvalue of J^T J
