@@ -13,6 +13,7 @@ from longarm.errors import (
     LongArmError,
     PathContinuityError,
     RobotDataError,
+    SingularCrossingError,
     SingularStartError,
     UnreachableError,
     WaypointError,
@@ -20,6 +21,7 @@ from longarm.errors import (
 from longarm.geometry.se3 import pose_error
 from longarm.ik.path_following import IKPathResult
 from longarm.ik.pieper import BRANCH_LABELS, IKFailure, IKResult, Singularity
+from longarm.path.compose import PathSequence
 from longarm.path.lspb import LSPBPath
 from longarm.path.samples import PathSamples, ToolPath
 from longarm.path.tool_path import BSplinePath
@@ -58,9 +60,11 @@ __all__ = [
     "LongArmError",
     "PathContinuityError",
     "PathSamples",
+    "PathSequence",
     "RobotData",
     "RobotDataError",
     "SingularApproach",
+    "SingularCrossingError",
     "SingularStartError",
     "Singularity",
     "ToolPath",

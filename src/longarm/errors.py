@@ -21,6 +21,7 @@ __all__ = [
     "OutputError",
     "PathContinuityError",
     "RobotDataError",
+    "SingularCrossingError",
     "SingularStartError",
     "UnreachableError",
     "WaypointError",
@@ -122,6 +123,33 @@ class SingularStartError(PathContinuityError):
     def __init__(self, message: str, *, sample: int, joint: int, step: float, departs: Any) -> None:
         super().__init__(message, sample=sample, joint=joint, step=step)
         self.departs = departs
+
+
+class SingularCrossingError(PathContinuityError):
+    """The path reaches a singularity exactly (a free joint angle) and leaves it with another
+    free angle than it arrived with: the tool must stand still there while the free joint turns
+    (a self-motion), which the path's own timing does not allow; :func:`longarm.trajectory.
+    retime` plans it.
+
+    Attributes:
+        path_time: the path time of the singular pose [s].
+        arrives: (7,) the configuration the path arrives with there [rad].
+        departs: (7,) the configuration at the same pose that the path leaves with [rad].
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        sample: int,
+        joint: int,
+        step: float,
+        path_time: float,
+        arrives: Any,
+        departs: Any,
+    ) -> None:
+        super().__init__(message, sample=sample, joint=joint, step=step)
+        self.path_time, self.arrives, self.departs = path_time, arrives, departs
 
 
 class MeshcatServerError(LongArmError, RuntimeError):

@@ -7,9 +7,18 @@ import numpy as np
 import pytest
 from scipy.interpolate import BSpline
 
-from longarm import WaypointError
+from longarm import InputError, WaypointError
 from longarm.geometry import rotations as rot
-from longarm.path import BSplinePath, LSPBPath, PathSamples, ToolPath, Waypoint, paper_waypoints
+from longarm.path import (
+    BSplinePath,
+    LSPBPath,
+    PathSamples,
+    PathSequence,
+    PathWindow,
+    ToolPath,
+    Waypoint,
+    paper_waypoints,
+)
 from longarm.path.orientation import axis_angle_eval
 
 #: Two evaluations of the same quantity (rounding only).
@@ -45,6 +54,9 @@ PATHS = {
     "bspline so3": lambda: BSplinePath(paper_waypoints(), 12.0, orientation="so3"),
     "bspline through": lambda: BSplinePath(paper_waypoints(), 12.0, through=True),
     "lspb": lambda: LSPBPath(paper_waypoints(), 12.0),
+    "sequence": lambda: PathSequence(
+        [BSplinePath(paper_waypoints()[:2], 5.0), LSPBPath(paper_waypoints()[1:], 7.0)]
+    ),
 }
 
 
@@ -213,3 +225,42 @@ def test_error_messages_speak_the_users_words():
         WaypointError, match=r"waypoints\[1\]: expected a Waypoint\(position, quat_wxyz\)"
     ):
         BSplinePath([paper_waypoints()[0], "P2"])  # type: ignore[list-item]
+
+
+def test_a_sequence_is_its_pieces_one_after_another_stopping_at_each_join():
+    first, second = BSplinePath(paper_waypoints()[:2], 5.0), LSPBPath(paper_waypoints()[1:], 7.0)
+    seq = PathSequence([first, second])
+    assert seq.duration == 12.0 and seq.joins.tolist() == [5.0]
+    t = np.array([0.0, 2.5, 5.0, 11.0])
+    got = seq.at(t)
+    want = [first.at(2.5), second.at(0.0), second.at(6.0)]
+    for field in FIELDS:
+        for row, w in zip(got.__getattribute__(field)[1:], want, strict=True):
+            np.testing.assert_allclose(row, getattr(w, field)[0], atol=SAME_TOL)
+    np.testing.assert_allclose(got.velocity[2], 0.0, atol=REST_TOL)  # at rest at the join
+    # quaternions stay continuous across the join, whatever sign the second piece starts with
+    flipped = [Waypoint(w.position, -np.asarray(w.quat_wxyz)) for w in paper_waypoints()[1:]]
+    seq = PathSequence([first, LSPBPath(flipped, 7.0)])
+    q = seq.sample(1e-3).quat_wxyz
+    assert np.min(np.sum(q[1:] * q[:-1], axis=1)) > 0.99
+
+
+def test_a_sequence_refuses_pieces_that_do_not_meet():
+    wps = paper_waypoints()
+    with pytest.raises(InputError, match=r"paths\[1\] must start where paths\[0\] ends"):
+        PathSequence([BSplinePath(wps[:2], 5.0), BSplinePath(wps[::2], 7.0)])
+    with pytest.raises(InputError, match=r"paths\[1\] is not a tool path"):
+        PathSequence([BSplinePath(wps, 5.0), "path"])
+    with pytest.raises(InputError, match="one or more tool paths"):
+        PathSequence([])
+
+
+def test_a_window_is_the_part_of_a_path_in_its_own_time():
+    path = BSplinePath(paper_waypoints(), 12.0)
+    win = PathWindow(path, 2.0, 7.5)
+    assert win.duration == 5.5 and win.path_interval == (0.0, 5.5)
+    s = win.sample(0.5)
+    assert s.t[0] == 0.0 and s.t[-1] == 5.5
+    np.testing.assert_allclose(s.position, path.at(2.0 + s.t).position, atol=SAME_TOL)
+    with pytest.raises(InputError, match="a path window must lie in"):
+        PathWindow(path, 7.5, 2.0)

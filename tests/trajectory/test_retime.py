@@ -145,3 +145,74 @@ def test_a_start_on_the_column_axis_plans_the_self_motion(arm):
     for k, lim in ((1, d.velocity_limits), (2, d.acceleration_limits), (3, d.jerk_limits)):
         assert np.max(np.abs(np.diff(q, k, axis=0)) / dt**k / lim) <= 1 + RATIO_TOL
     assert np.max(np.abs(tr.dddq) / d.jerk_limits) <= 1 + RATIO_TOL
+
+
+def _crane_stop(orientation: str):
+    """In to the column axis along -x, stop there (the wrist centre on the joint-1 axis, the
+    tool pointing down), then out along +y: q1 arrives at 0 and leaves at pi/2."""
+    from longarm import PathSequence, Waypoint
+
+    down = [0.0, 1.0, 0.0, 0.0]
+    legs = ([3.0, 0.0, 9.0], [0.0, 0.0, 9.0]), ([0.0, 0.0, 9.0], [0.0, 3.0, 9.0])
+    return PathSequence(
+        [
+            BSplinePath([Waypoint(a, down), Waypoint(b, down)], 6.0, orientation=orientation)
+            for a, b in legs
+        ]
+    )
+
+
+@pytest.fixture(scope="module")
+def crane_stop(arm):
+    path = _crane_stop("axis-angle")
+    return path, arm.retime(path, 0.0)
+
+
+def test_own_timing_refuses_a_stop_on_the_column_axis_that_leaves_sideways(arm, crane_stop):
+    from longarm import SingularCrossingError
+
+    path, _ = crane_stop
+    with pytest.raises(SingularCrossingError, match=r"arm\.retime plans that self-motion") as err:
+        arm.joint_trajectory(path.sample(1e-3), 0.0, path=path)
+    stop = path.at(6.0).position[0]
+    assert np.abs(path.at(err.value.path_time).position[0] - stop).max() < 1e-12
+    assert err.value.joint == 1
+    assert abs(err.value.arrives[0]) < 1e-6 and abs(err.value.departs[0] - np.pi / 2) < 1e-6
+
+
+def test_a_stop_on_the_column_axis_plans_the_self_motion_mid_path(arm, crane_stop):
+    """The re-timed motion stops on the axis; q1 turns a quarter (q7 back) while the tool
+    stands still, within every limit, then the path goes on; the report says where and how
+    long."""
+    path, tr = crane_stop
+    waiting = np.flatnonzero(np.diff(tr.path_time) == 0.0)
+    assert waiting.size > 1000  # seconds of standing still, in one stretch
+    assert np.all(np.diff(waiting) == 1)
+    stop = path.at(6.0).position[0]
+    assert np.abs(path.at(tr.path_time[waiting[0]]).position[0] - stop).max() < 1e-12
+    before, after = tr.q[waiting[0]], tr.q[waiting[-1] + 1]
+    assert abs(before[0]) < 1e-6 and abs(after[0] - np.pi / 2) < 1e-9
+    T_stop = path.at(tr.path_time[waiting[0]]).T_world_tool[0]
+    assert np.abs(arm.fk(tr.q[waiting[0] : waiting[-1] + 2]) - T_stop).max() < ON_PATH_TOL
+    assert np.abs(arm.fk(tr.q) - path.at(tr.path_time).T_world_tool).max() < ON_PATH_TOL
+    assert np.all(np.diff(tr.path_time) >= 0.0) and tr.path_time[-1] == path.duration
+    rep = tr.report
+    assert rep.feasible
+    assert any("self-motion at path time 6.000 s" in n for n in rep.notes), rep.notes
+    d, dt = arm.robot_data, 1e-3
+    q = tr.q[:-1]
+    assert np.allclose(np.diff(tr.t)[:-1], dt, atol=1e-12)
+    for k, lim in ((1, d.velocity_limits), (2, d.acceleration_limits), (3, d.jerk_limits)):
+        assert np.max(np.abs(np.diff(q, k, axis=0)) / dt**k / lim) <= 1 + RATIO_TOL
+    for x, lim in ((tr.dq, d.velocity_limits), (tr.dddq, d.jerk_limits)):
+        assert np.max(np.abs(x) / lim) <= 1 + RATIO_TOL
+    np.testing.assert_allclose(tr.dq[0], 0.0, atol=1e-12)
+    np.testing.assert_allclose(tr.dq[-1], 0.0, atol=1e-12)
+
+
+def test_the_stop_costs_the_same_whether_the_path_misses_the_axis_by_rounding(arm, crane_stop):
+    """The axis-angle path misses the axis by ~1e-16 m (cos(pi/2) in its quaternions), the so3
+    one not at all: the IK holds q1 there either way, so both re-time alike."""
+    _, tr = crane_stop
+    exact = arm.retime(_crane_stop("so3"), 0.0)
+    assert abs(tr.t[-1] - exact.t[-1]) <= 2e-3

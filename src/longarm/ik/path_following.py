@@ -14,6 +14,7 @@ travel.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -21,7 +22,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from longarm._util.checks import as_finite_array, as_transform
-from longarm.errors import InputError, JointLimitError, PathContinuityError, SingularStartError
+from longarm.errors import (
+    InputError,
+    JointLimitError,
+    PathContinuityError,
+    SingularCrossingError,
+    SingularStartError,
+)
 from longarm.ik.pieper import BRANCH_LABELS, Singularity, branch_index, wrap_angle
 
 if TYPE_CHECKING:
@@ -272,6 +279,61 @@ def _held_until(path: IKPathResult, k: int) -> bool:
     return bool(k > 0 and np.all(path.singularity[:k] != 0))
 
 
+#: Golden-section steps that locate the most singular pose of an exact crossing in path time.
+_GOLDEN_STEPS = 80
+
+
+def _crossing(
+    ik: PieperIK,
+    poses_at: Callable[[np.ndarray], np.ndarray],
+    grid: np.ndarray,
+    path: IKPathResult,
+    k: int,
+    q2: float,
+) -> tuple[float, np.ndarray, np.ndarray]:
+    """Where the jump into sample k is an exact singular crossing: the path time of the most
+    singular pose between the samples around it (the wrist centre nearest the joint-1 axis
+    where the IK flags the shoulder singular, else the least |sin theta6|), and the configurations there that the path
+    arrives with (held from sample k-1) and leaves with (held from sample k)."""
+    shoulder = bool(path.singularity[k - 1] & Singularity.SHOULDER)
+    i0 = k - 1
+    while i0 > 0 and path.singularity[i0 - 1] != 0:
+        i0 -= 1
+    lo, hi = float(grid[max(i0 - 1, 0)]), float(grid[k])
+    ref = wrap_angle(path.q[k - 1])
+    off5 = float(ik.offsets[5])
+
+    def measure(times: np.ndarray) -> np.ndarray:
+        T = poses_at(times)
+        if shoulder:
+            pA = T[:, :3, 3] - ik.d7 * T[:, :3, 2]
+            return np.hypot(pA[:, 0], pA[:, 1])
+        sols = ik.solve(T, q2, q_ref=ref, residual=False, on_unreachable="nan").q
+        slot = np.argmin(_moves(ref, sols), axis=-1)
+        q6 = np.take_along_axis(sols[..., 5], slot[:, None], axis=1)[:, 0]
+        return np.nan_to_num(np.abs(np.sin(q6 + off5)), nan=np.inf)
+
+    scan = np.linspace(lo, hi, 65)
+    i = int(np.argmin(measure(scan)))
+    a, b = float(scan[max(i - 1, 0)]), float(scan[min(i + 1, scan.size - 1)])
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    for _ in range(_GOLDEN_STEPS):  # the measure is unimodal there (approach, stop, leave)
+        if b - a <= 1e-15 * max(1.0, abs(b)):
+            break
+        x1, x2 = b - g * (b - a), a + g * (b - a)
+        m1, m2 = measure(np.array([x1, x2]))
+        a, b = (a, x2) if m1 <= m2 else (x1, b)
+    s_c = min(max(0.5 * (a + b), lo), hi)
+    ia = max(int(np.searchsorted(grid, s_c, side="right")) - 1, 0)
+    arrives = solve_path(
+        ik, poses_at(np.array([grid[ia], s_c])), q2, path.q[ia], max_step=FAMILY_SWITCH_STEP
+    ).q[-1]
+    leaves = solve_path(
+        ik, poses_at(np.array([grid[k], s_c])), q2, path.q[k], max_step=FAMILY_SWITCH_STEP
+    ).q[-1]
+    return s_c, arrives, leaves
+
+
 def solve_path_refined(
     ik: PieperIK,
     poses_at: Callable[[np.ndarray], np.ndarray],
@@ -295,8 +357,10 @@ def solve_path_refined(
     them, and the IK path on the refined grid.
 
     Raises:
-        PathContinuityError: a jump persists down to :data:`MIN_REFINE_INTERVAL` (an exact
-            singular crossing) or is a switch of shoulder family; names the time.
+        SingularCrossingError: a jump persists down to :data:`MIN_REFINE_INTERVAL` in the
+            middle of the path (an exact singular crossing: the path time, the configurations
+            it arrives and leaves with).
+        PathContinuityError: a jump that is a switch of shoulder family; names the time.
         UnreachableError: a pose out of reach (from the IK).
     """
     grid = np.asarray(t, dtype=np.float64)
@@ -345,13 +409,20 @@ def solve_path_refined(
                         step=float(path.step[k]),
                         departs=leaves.q[-1],
                     )
-                raise PathContinuityError(
-                    f"the path crosses a singularity exactly near path time {a:.9g} s: joint "
-                    f"{j + 1} turns by {path.step[k]:.4g} rad while the tool does not move (a "
-                    "self-motion longarm does not plan yet); move a waypoint off the singularity",
+                s_c, arrives, leaves_q = _crossing(ik, poses_at, grid, path, k, q2)
+                if path.singularity[k - 1] & Singularity.SHOULDER:
+                    j = 0  # the free joint (q7 turns back with it)
+                raise SingularCrossingError(
+                    f"the path reaches a singularity exactly at path time {s_c:.9g} s and "
+                    f"leaves it with joint {j + 1} {path.step[k]:.4g} rad from the angle it "
+                    f"arrives with: the tool must stand still there while joint {j + 1} turns "
+                    "(arm.retime plans that self-motion), or move a waypoint off the singularity",
                     sample=int(k),
                     joint=j + 1,
                     step=float(path.step[k]),
+                    path_time=s_c,
+                    arrives=arrives,
+                    departs=leaves_q,
                 )
             m = min(int(np.ceil(path.step[k] / max_step)) * 2, 64)
             pieces += [grid[start:k], np.linspace(a, b, m + 1)[1:-1]]

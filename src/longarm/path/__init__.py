@@ -9,8 +9,11 @@ Modules, in import order (each imports only the ones above it):
 * :mod:`~longarm.path.so3`: the cumulative B-spline on SO(3) and its through-targets solve.
 * :mod:`~longarm.path.tool_path`: :class:`BSplinePath`.
 * :mod:`~longarm.path.lspb`: :class:`LSPBPath`, the C1 baseline.
+* :mod:`~longarm.path.compose`: :class:`PathSequence` (paths one after another, stopping at each
+  join) and :class:`PathWindow` (a part of a path).
 """
 
+from longarm.path.compose import PathSequence, PathWindow
 from longarm.path.lspb import LSPBPath
 from longarm.path.samples import PathSamples, ToolPath
 from longarm.path.tool_path import BSplinePath
@@ -26,6 +29,8 @@ __all__ = [
     "BSplinePath",
     "LSPBPath",
     "PathSamples",
+    "PathSequence",
+    "PathWindow",
     "ToolPath",
     "Waypoint",
     "WaypointsFile",

@@ -22,13 +22,22 @@ much (:func:`longarm.ik.reachability.explain_unreachable`).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from longarm.errors import InputError, LongArmError, SingularStartError, UnreachableError
+from longarm.errors import (
+    InputError,
+    LongArmError,
+    PathContinuityError,
+    SingularCrossingError,
+    SingularStartError,
+    UnreachableError,
+)
 from longarm.ik.path_following import FAMILY_SWITCH_STEP, solve_path_refined
 from longarm.ik.reachability import explain_unreachable
+from longarm.path.compose import PathWindow
 from longarm.trajectory.joint_trajectory import (
     FREE_JOINTS,
     JointRates,
@@ -61,6 +70,8 @@ GEOMETRY_MAX_STEP = 0.05
 SURVEY_DT = 1e-2
 #: Path-time step of the explanation when no branch follows the path [s].
 EXPLAIN_DT = 1e-3
+#: Most exact singular crossings (self-motions) planned along one path.
+MAX_CROSSINGS = 50
 
 
 class PathGeometry:
@@ -135,6 +146,40 @@ class PathGeometry:
         return sub.q, sub.dq, sub.ddq, q3
 
 
+def _survey(
+    arm: ArmModel, solver: PieperIK, path: ToolPath, q2: float, label: str, s: np.ndarray
+) -> tuple[np.ndarray, float]:
+    """The joint path from the branch ``label`` at the path times ``s`` (and at every exact
+    singular crossing, continuing with the angle the path leaves with), and its
+    velocity-limited duration ``sum over samples of max_i |dq_i| / v_i`` [s]."""
+    vel = arm.robot_data.velocity_limits
+    qs, cost = [], 0.0
+    s0, S = 0.0, float(path.duration)
+    q_from_: np.ndarray | str = label
+    for _ in range(MAX_CROSSINGS + 1):
+        times = np.concatenate([[0.0], s[s > s0] - s0])
+        rest = path if s0 == 0.0 else PathWindow(path, s0, S)
+        try:
+            jr = PathGeometry(arm, solver, rest, q2, q_from_).rates(times)
+            end = None
+        except SingularCrossingError as exc:
+            end = exc.path_time
+            times = np.append(times[times < end], end)
+            jr = PathGeometry(arm, solver, PathWindow(path, s0, s0 + end), q2, q_from_).rates(times)
+            q_from_ = exc.departs
+        qs.append(jr.q)
+        cost += float(np.sum(np.diff(times) * np.max(np.abs(jr.dq[1:]) / vel, axis=1)))
+        if end is None:
+            return np.concatenate(qs), cost
+        s0 += end
+    raise PathContinuityError(
+        f"the path reaches singularities exactly in more than {MAX_CROSSINGS} places",
+        sample=0,
+        joint=0,
+        step=0.0,
+    )
+
+
 def choose_start(
     arm: ArmModel, solver: PieperIK, path: ToolPath, q2: float
 ) -> tuple[str, tuple[str, ...]]:
@@ -155,19 +200,14 @@ def choose_start(
     first = path.at(s[:1]).T_world_tool
     start = solver.solve(first, q2, residual=False, on_unreachable="nan")
     data = arm.robot_data
-    vel = data.velocity_limits
     scored = []
     for slot in np.flatnonzero(start.valid[0]):
         label = start.labels[int(slot)]
         try:
-            jr = PathGeometry(arm, solver, path, q2, label).rates(s)
+            q, cost = _survey(arm, solver, path, q2, label, s)
         except LongArmError:
             continue
-        excess = float(
-            np.max(np.maximum(jr.q - data.q_upper, data.q_lower - jr.q).max(axis=0).clip(0.0))
-        )
-        ds = np.diff(s)
-        cost = float(np.sum(ds * np.max(np.abs(jr.dq[1:]) / vel, axis=1)))
+        excess = float(np.max(np.maximum(q - data.q_upper, data.q_lower - q).max(axis=0).clip(0.0)))
         scored.append((excess > 1e-12, excess, cost, label))
     if not scored:
         fine = path.sample(EXPLAIN_DT)  # the times in the explanation to the millisecond
@@ -193,6 +233,103 @@ def choose_start(
     return label, (note,)
 
 
+@dataclass(frozen=True)
+class _Piece:
+    """One rest-to-rest part of a re-timed trajectory: a stretch of the path, or a self-motion
+    at one pose (``jr`` None, ``path_time`` constant)."""
+
+    law: TimingLaw
+    q: np.ndarray
+    path_time: np.ndarray
+    branch: np.ndarray
+    switches: tuple[tuple[int, str, str], ...]
+    jr: JointRates | None = None
+    samples: PathSamples | None = None
+
+
+def _stretch(law: TimingLaw, jr: JointRates, samples: PathSamples, s0: float) -> _Piece:
+    return _Piece(law, jr.q, s0 + law.s, jr.path.branch, jr.path.switches, jr, samples)
+
+
+def _turn(
+    arm: ArmModel,
+    solver: PieperIK,
+    path: ToolPath,
+    q2: float,
+    s_at: float,
+    q_from: np.ndarray,
+    q_to: np.ndarray,
+    dt: float,
+    branch: int,
+    why: str,
+) -> tuple[_Piece, str]:
+    """The self-motion at the path's pose at ``s_at`` [s] from ``q_from`` to the free angle of
+    ``q_to``, and the report's note on it."""
+    T = path.at(np.array([s_at])).T_world_tool[0]
+    law, q = plan_self_motion(arm, solver, T, q2, q_from, q_to, dt=dt)
+    m = q.shape[0]
+    j = int(np.argmax(np.abs(q[-1] - q_from)))
+    note = (
+        f"self-motion at path time {s_at:.3f} s: the tool waits for {law.duration:.3f} s while "
+        f"joint {j + 1} turns from {q_from[j]:.4g} to {q[-1, j]:.4g} rad ({why})"
+    )
+    return _Piece(law, q, np.full(m, s_at), np.full(m, branch), ()), note
+
+
+def _pieces(
+    arm: ArmModel,
+    solver: PieperIK,
+    path: ToolPath,
+    q2: float,
+    q_start: np.ndarray | str,
+    dt: float,
+) -> tuple[list[_Piece], list[str]]:
+    """The rest-to-rest pieces of the re-timed path: stretches between exact singular
+    crossings, and the self-motions at them (and at a singular start)."""
+    pieces: list[_Piece] = []
+    notes: list[str] = []
+    s0, q_from, S = 0.0, q_start, float(path.duration)
+    for _ in range(MAX_CROSSINGS + 2):
+        rest = path if s0 == 0.0 else PathWindow(path, s0, S)
+        try:
+            law, jr, samples = _timed(arm, solver, rest, q2, q_from, dt)
+        except SingularStartError as exc:
+            if pieces or not isinstance(q_from, np.ndarray | list | tuple):
+                raise
+            # the tool waits at its start pose while the free joint turns to the angle the
+            # path leaves with, then follows the path
+            q_from = np.asarray(q_from, dtype=np.float64)
+            why = "the path starts on a singularity and leaves it with that angle"
+            turn, note = _turn(arm, solver, path, q2, 0.0, q_from, exc.departs, dt, 0, why)
+            pieces.append(turn)
+            notes.append(note)
+            q_from = turn.q[-1]
+            continue
+        except SingularCrossingError as exc:
+            s_c = s0 + exc.path_time
+            law, jr, samples = _timed(arm, solver, PathWindow(path, s0, s_c), q2, q_from, dt)
+            pieces.append(_stretch(law, jr, samples, s0))
+            why = "the path reaches a singularity there and leaves it with that angle"
+            b = int(jr.path.branch[-1])
+            turn, note = _turn(arm, solver, path, q2, s_c, jr.q[-1], exc.departs, dt, b, why)
+            pieces.append(turn)
+            notes.append(note)
+            s0, q_from = s_c, turn.q[-1]
+            continue
+        pieces.append(_stretch(law, jr, samples, s0))
+        if pieces[0].jr is None:  # a self-motion at the start: the branch the path starts on
+            first = pieces[0]
+            pieces[0] = replace(first, branch=np.full_like(first.branch, pieces[1].branch[0]))
+        return pieces, notes
+    raise PathContinuityError(
+        f"the path reaches singularities exactly in more than {MAX_CROSSINGS} places; move "
+        "waypoints off them",
+        sample=0,
+        joint=0,
+        step=0.0,
+    )
+
+
 def retime(
     arm: ArmModel,
     solver: PieperIK,
@@ -205,9 +342,15 @@ def retime(
     """The time-optimal joint trajectory along ``path`` within every joint velocity,
     acceleration and jerk limit of the robot file, from rest to rest.
 
+    Where the path reaches a singularity exactly and leaves it with another free angle than it
+    arrived with (a stop above the column, then out in another direction; or a start there
+    from a ``q_start`` with another free angle), the trajectory stops there and the free joint
+    turns while the tool stands still (a self-motion, timed by the same law); the report's
+    notes say where and for how long.
+
     Args:
-        path: a tool path (``BSplinePath``, ``LSPBPath``: anything with ``duration`` [s] and
-            ``at(t)``).
+        path: a tool path (``BSplinePath``, ``LSPBPath``, ``PathSequence``: anything with
+            ``duration`` [s] and ``at(t)``).
         q2: the locked joint-2 angle [rad].
         dt: output step [s]; ``t`` is the grid ``k dt`` from 0 (the last step may be shorter).
         q_start: start configuration (7,) [rad] or branch label; default: chosen by
@@ -215,8 +358,9 @@ def retime(
 
     Returns:
         A :class:`JointTrajectory` with ``t``, ``q``, ``dq``, ``ddq``, ``dddq`` (chain rule),
-        ``path_time`` (the original path's time at each sample) and a report whose ``feasible``
-        says whether every limit, position included, holds.
+        ``path_time`` (the original path's time at each sample, constant during a
+        self-motion) and a report whose ``feasible`` says whether every limit, position
+        included, holds.
     """
     if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0):
         raise InputError(f"dt must be a positive time step [s], got {dt!r}", value=dt, field="dt")
@@ -224,32 +368,21 @@ def retime(
     notes: tuple[str, ...] = ()
     if q_start is None:
         q_start, notes = choose_start(arm, solver, path, q2)
-    try:
-        law, jr, samples = _timed(arm, solver, path, q2, q_start, dt)
-    except SingularStartError as exc:
-        if not isinstance(q_start, np.ndarray | list | tuple):
-            raise
-        # the tool waits at its start pose while the free joint turns to the angle the path
-        # leaves with, then follows the path: two rest-to-rest laws joined at rest
-        T0 = path.at(np.zeros(1)).T_world_tool[0]
-        q_from = np.asarray(q_start, dtype=np.float64)
-        turn, q_turn = plan_self_motion(arm, solver, T0, q2, q_from, exc.departs, dt=dt)
-        law, jr, samples = _timed(arm, solver, path, q2, q_turn[-1], dt)
-        j = int(np.argmax(np.abs(q_turn[-1] - q_from)))
+    pieces, turns = _pieces(arm, solver, path, q2, q_start, dt)
+    notes = (*notes, *turns)
+    if len(pieces) == 1:
+        (one,) = pieces
+        law = one.law
+        assert one.jr is not None and one.samples is not None  # a stretch of the path
+        ratio = max(law.worst_ratio.values()) if law.worst_ratio else float("nan")
         notes = (
             *notes,
-            f"self-motion: the tool waits at its start pose for {turn.duration:.3f} s while "
-            f"joint {j + 1} turns from {q_from[j]:.4g} to {q_turn[-1, j]:.4g} rad (the path "
-            "starts on a singularity and leaves it with that angle)",
+            f"re-timed: {law.duration:.3f} s (the path's own timing: {path.duration:.3f} s); "
+            f"worst limit ratio {ratio:.4f} (analytic rates and finite differences of q at "
+            f"{dt:g} s)",
         )
-        return _joined(arm, path, q2, turn, q_turn, law, jr, notes, dt)
-    ratio = max(law.worst_ratio.values()) if law.worst_ratio else float("nan")
-    notes = (
-        *notes,
-        f"re-timed: {law.duration:.3f} s (the path's own timing: {path.duration:.3f} s); worst "
-        f"limit ratio {ratio:.4f} (analytic rates and finite differences of q at {dt:g} s)",
-    )
-    return _trajectory(arm, q2, law.t, jr, law, samples, law.s, notes)
+        return _trajectory(arm, q2, law.t, one.jr, law, one.samples, law.s, notes)
+    return _joined(arm, path, q2, pieces, notes, dt)
 
 
 def _timed(
@@ -330,28 +463,42 @@ def _joined(
     arm: ArmModel,
     path: ToolPath,
     q2: float,
-    turn: TimingLaw,
-    q_turn: np.ndarray,
-    law: TimingLaw,
-    jr: JointRates,
+    pieces: list[_Piece],
     notes: tuple[str, ...],
     dt: float,
 ) -> JointTrajectory:
-    """The self-motion then the path, joined at rest (the path's first sample dropped)."""
-    m = turn.t.shape[0]
-    t = np.concatenate([turn.t, turn.t[-1] + law.t[1:]])
-    q = np.concatenate([q_turn, jr.q[1:]])
-    path_time = np.concatenate([np.zeros(m), law.s[1:]])
-    parts = [_rates_array(turn), _rates_array(law)]
-    dq, ddq, dddq = (np.concatenate([parts[0][i], parts[1][i][1:]]) for i in range(3))
-    branch = np.concatenate([np.full(m, jr.path.branch[0]), jr.path.branch[1:]])
-    switches = tuple((k + m - 1, a, b) for k, a, b in jr.path.switches)
-    joined = rates_of(arm, q, branch, jr.path.labels, switches)
+    """The pieces one after another, joined at rest (each later piece's first sample, the same
+    configuration as the last of the one before, dropped)."""
+    labels = next(p.jr.path.labels for p in pieces if p.jr is not None)
+    ts: list[np.ndarray] = []
+    qs: list[np.ndarray] = []
+    times: list[np.ndarray] = []
+    branches: list[np.ndarray] = []
+    rates: list[list[np.ndarray]] = []
+    switches: list[tuple[int, str, str]] = []
+    t_end, n = 0.0, 0
+    for i, p in enumerate(pieces):
+        cut = 0 if i == 0 else 1
+        if n and p.branch[cut] != branches[-1][-1]:
+            switches.append((n, labels[int(branches[-1][-1])], labels[int(p.branch[cut])]))
+        ts.append(t_end + p.law.t[cut:])
+        qs.append(p.q[cut:])
+        times.append(p.path_time[cut:])
+        branches.append(p.branch[cut:])
+        rates.append([x[cut:] for x in _rates_array(p.law)])
+        switches += [(k + n - cut, a, b) for k, a, b in p.switches if k >= cut]
+        t_end = float(ts[-1][-1])
+        n += p.q.shape[0] - cut
+    t, q, path_time = np.concatenate(ts), np.concatenate(qs), np.concatenate(times)
+    branch = np.concatenate(branches)
+    dq, ddq, dddq = (np.concatenate([r[i] for r in rates]) for i in range(3))
+    joined = rates_of(arm, q, branch, labels, tuple(switches))
     samples = path.at(path_time)
-    worst = max(max(turn.worst_ratio.values()), max(law.worst_ratio.values()))
+    worst = max(max(p.law.worst_ratio.values()) for p in pieces)
+    moving = sum(p.law.duration for p in pieces if p.jr is not None)
     notes = (
         *notes,
-        f"re-timed: {t[-1]:.3f} s in all, {law.duration:.3f} s along the path (its own timing: "
+        f"re-timed: {t[-1]:.3f} s in all, {moving:.3f} s along the path (its own timing: "
         f"{path.duration:.3f} s); worst limit ratio {worst:.4f} (analytic rates and finite "
         f"differences of q at {dt:g} s)",
     )
