@@ -149,14 +149,24 @@ def test_sharp_velocity_dip():
 
 @pytest.mark.xfail(
     strict=True,
-    reason="known shortfall: averaging s(t) across a 30x velocity "
-    "dip breaks the jerk cancellation on the velocity-limited arc; ~4x the bound",
+    reason="known shortfall: averaging s(t) across a 30x velocity dip breaks the jerk "
+    "cancellation on the velocity-limited arc (7.2x the bound); the retry in sigma, the "
+    "time at the velocity limits, reaches 8.64 s against 6.47 s: 1.34x, not 1.25x",
 )
 def test_sharp_velocity_dip_near_optimal():
     geometry, S, _n = dip_path()
     vel, acc, jerk = np.array([0.5, 0.8]), np.array([0.5, 1.0]), np.array([2.0, 4.0])
     law = retime_joint_path(geometry, S, vel, acc, jerk, n_grid=800)
     assert law.duration < WORST_OPT * law.lower_bound
+
+
+def test_sharp_velocity_dip_retried_in_sigma():
+    # the plain law is 7.2x the bound there; the retry in sigma keeps it within 1.4x
+    geometry, S, _n = dip_path()
+    vel, acc, jerk = np.array([0.5, 0.8]), np.array([0.5, 1.0]), np.array([2.0, 4.0])
+    law = retime_joint_path(geometry, S, vel, acc, jerk, n_grid=800)
+    check_law(law, S, vel, acc, jerk)
+    assert law.duration < 1.4 * law.lower_bound
 
 
 @pytest.mark.parametrize("D", [2.0, 0.3])

@@ -33,6 +33,9 @@ Method (see :func:`retime_joint_path`):
    the limits behind it are scaled down on the s-range the window saw (by about the factor the
    excess asks for: the first repair with a small extra margin, later ones with 1 %), and
    steps 2-4 repeat.
+5. **Retry in sigma.** A law longer than :data:`SIGMA_TRIGGER` times the bound (a sharp velocity
+   dip) is timed again on the path re-parametrized by sigma, its time at the velocity limits
+   (a velocity-limited arc is straight in sigma, so the average keeps it), and the shorter kept.
 """
 
 from __future__ import annotations
@@ -45,8 +48,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from longarm.errors import InputError
-from longarm.trajectory.timing_average import Backbone, EndWindow, moving_average
-from longarm.trajectory.timing_reach import greatest_profile
+from longarm.trajectory.timing_average import Backbone, EndWindow, SigmaMap, moving_average
+from longarm.trajectory.timing_reach import greatest_profile, range_min
 
 __all__ = ["GeometryFn", "TimingLaw", "retime_joint_path"]
 
@@ -86,6 +89,19 @@ END_CANDIDATES = (0.1, 0.15, 0.2)
 #: END_FRACTION's: the repair then cuts the acceleration limit there by the excess, which on the
 #: paper's path costs less time than the longer window (measured; 1.5 did not converge)
 END_JERK_FACTOR = 1.25
+#: a law longer than this factor over the vel + acc bound is tried again in sigma, the path's
+#: time at its velocity limits (:class:`~longarm.trajectory.timing_average.SigmaMap`), and the
+#: shorter kept: a sharp velocity dip (a near-singular pass) bends s*(t) on a time scale far
+#: below the window; in sigma it is straight
+SIGMA_TRIGGER = 1.2
+#: the floor of d sigma / ds as a fraction of its median (the rest-to-rest ends, where q' = 0)
+SIGMA_FLOOR = 0.1
+#: in sigma, a jerk excess r cuts the velocity limit by k^b and the acceleration limit by k^(2b),
+#: k = r^(1/3) (a damped stretch of time: there the excess is the geometry's q3 sd^3, not a
+#: jump of sdd; b = 1 over-cuts over the window's range, measured on the dip path)
+SIGMA_STRETCH = 0.5
+#: backbone solves allowed in sigma (the damped repairs take more rounds)
+SIGMA_ROUNDS = 30
 _KINDS = ("velocity", "acceleration", "jerk")
 
 
@@ -269,9 +285,6 @@ def _dilate_ends(q1: np.ndarray, q2: np.ndarray, vel: np.ndarray) -> tuple[np.nd
     return q1, q2
 
 
-# -- the timing law: backbone and its moving average ------------------------------------------
-
-
 # -- checks -------------------------------------------------------------------------------------
 
 
@@ -313,6 +326,7 @@ def retime_joint_path(
     n_grid: int = 2500,
     window: float | None = None,
     max_rounds: int = 12,
+    _stretch: float = 0.0,
 ) -> TimingLaw:
     """Time-optimal rest-to-rest timing of the joint path ``geometry`` meeting velocity,
     acceleration and jerk limits at every sample streamed at ``dt``.
@@ -330,6 +344,8 @@ def retime_joint_path(
             WIDEN_AFTER rounds, and 2 END_FRACTION * max_i(2 acc_i / jerk_i) at the two ends.
         max_rounds: most backbone solves before giving up (the best result so far is returned
             with its ratios, which then may exceed 1).
+        _stretch: private, the damped stretch of the jerk repair (0: cut the acceleration
+            only); set by the retry in sigma (:data:`SIGMA_TRIGGER`), which it also disables.
 
     Raises:
         InputError: a bad argument, or a geometry returning a wrong shape or non-finite values.
@@ -420,10 +436,16 @@ def retime_joint_path(
         if window is None and rounds == WIDEN_AFTER and worst["jerk"] > TARGET_RATIO:
             tau_min = max(tau_min, tau_full / TARGET_RATIO)  # the short window did not settle
         slack = FIRST_REPAIR_SLACK if rounds == 1 else (REPAIR_SLACK,) * 3
-        _repair(s_lo, s_hi, gs, ratios, v_scale, a_scale, slack)
+        _repair(s_lo, s_hi, gs, ratios, v_scale, a_scale, slack, _stretch)
 
     assert best is not None
     T, s, sd, sdd, sddd, q, (dq, ddq, dddq), worst, tau = best
+    if window is None and _stretch == 0.0 and T > SIGMA_TRIGGER * lower:
+        alt, alt_rounds, alt_calls = _retry_in_sigma(geometry, S, (gs, gq1, gq2, gq3), lim, dt, N)
+        rounds += alt_rounds
+        geo.calls += alt_calls
+        if alt is not None and alt[0] < T:
+            T, s, sd, sdd, sddd, q, (dq, ddq, dddq), worst, tau = alt
     t = np.arange(s.size) * dt
     t[-1] = T
     return TimingLaw(
@@ -446,6 +468,36 @@ def retime_joint_path(
         solve_time=time.perf_counter() - t_start,
         history=tuple(history),
     )
+
+
+def _retry_in_sigma(geometry, S, grid, lim, dt, n_grid):
+    """The law of the same path re-timed in sigma, mapped back to s (s = s(sigma), then its
+    time derivatives by the chain rule with d^k s / d sigma^k), or None if it breaks a limit;
+    also the rounds and geometry calls it took."""
+    sm = SigmaMap(*grid, lim[0], SIGMA_FLOOR)
+    if not sm.min_rho > 0.0:
+        return None, 0, 0
+
+    def in_sigma(x: np.ndarray):
+        s, s1, s2, s3 = sm.inverse(x)
+        s1, s2, s3 = s1[:, None], s2[:, None], s3[:, None]
+        q, q1, q2, q3 = geometry(np.clip(s, 0.0, S))
+        return q, q1 * s1, q2 * s1**2 + q1 * s2, q3 * s1**3 + 3.0 * q2 * s1 * s2 + q1 * s3
+
+    law = retime_joint_path(
+        in_sigma, sm.S, *lim, dt=dt, n_grid=n_grid, max_rounds=SIGMA_ROUNDS, _stretch=SIGMA_STRETCH
+    )
+    if max(law.worst_ratio.values()) > 1.0:
+        return None, law.rounds, law.geometry_calls
+    s, s1, s2, s3 = sm.inverse(law.s)
+    s = np.clip(np.maximum.accumulate(s), 0.0, S)
+    s[0], s[-1] = 0.0, S
+    x1, x2, x3 = law.sd, law.sdd, law.sddd
+    sd, sdd = s1 * x1, s2 * x1**2 + s1 * x2
+    sddd = s3 * x1**3 + 3.0 * s2 * x1 * x2 + s1 * x3
+    rates = (law.dq, law.ddq, law.dddq)
+    out = (law.duration, s, sd, sdd, sddd, law.q, rates, law.worst_ratio, law.window)
+    return out, law.rounds, law.geometry_calls
 
 
 def _window(
@@ -510,28 +562,7 @@ def _fd_ratios(q: np.ndarray, dt: float, lim: np.ndarray) -> list[np.ndarray]:
     return out
 
 
-def _range_min(f: np.ndarray, k1: np.ndarray, k2: np.ndarray) -> np.ndarray:
-    """min(f[k1:k2]) for every pair (1 where the range is empty), by a sparse table."""
-    table = [f]
-    span = 1
-    while 2 * span <= f.size:
-        prev = table[-1]
-        table.append(np.minimum(prev[:-span], prev[span:]))
-        span *= 2
-    out = np.ones(k1.size)
-    ok = k2 > k1
-    length = (k2 - k1)[ok]
-    lev = np.floor(np.log2(length)).astype(int)
-    lo, hi = k1[ok], k2[ok] - (1 << lev)
-    vals = np.empty(lo.size)
-    for L in np.unique(lev):
-        m = lev == L
-        vals[m] = np.minimum(table[L][lo[m]], table[L][hi[m]])
-    out[ok] = vals
-    return out
-
-
-def _repair(s_lo, s_hi, gs, ratios, v_scale, a_scale, slack) -> None:
+def _repair(s_lo, s_hi, gs, ratios, v_scale, a_scale, slack, stretch=0.0) -> None:
     """Scale the limits down at every node by the worst factor among the samples whose window
     [s_lo, s_hi] of the backbone covered it (those samples form a contiguous range, because the
     window's ends s*(t - w) and s*(t + w) increase with t, |w'| < 1)."""
@@ -550,8 +581,11 @@ def _repair(s_lo, s_hi, gs, ratios, v_scale, a_scale, slack) -> None:
         cut = TARGET_RATIO * (1.0 - slack[p - 1])
         k = (np.clip(r, TARGET_RATIO, 1e6) / cut) ** (1.0 / p)
         f = np.where(r > TARGET_RATIO * (1 + 1e-6), 1.0 / k, 1.0)
-        fac = np.minimum(_range_min(f, k1, k2), 1.0)
+        fac = np.minimum(range_min(f, k1, k2), 1.0)
         if p == 1:
             v_scale *= fac
+        elif p == 3 and stretch > 0.0:  # a damped stretch of time (see SIGMA_STRETCH)
+            v_scale *= fac**stretch
+            a_scale *= fac ** (2.0 * stretch)
         else:
             a_scale *= fac**p

@@ -10,13 +10,19 @@ w is a quintic blend, so w''' is bounded and s''' too). A jump of the backbone's
 becomes a ramp of jerk D / (2 w): the rest-to-rest ends, where sdd* jumps by one acceleration
 limit, need half the width a full reversal (a jump of two) needs, and each end costs its own
 half-width in time.
+
+:class:`SigmaMap` re-parametrizes a path by the time it takes at its velocity limits (used by the
+timing where the plain average is far from the bound: a sharp velocity dip).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["Backbone", "EndWindow", "moving_average"]
+__all__ = ["Backbone", "EndWindow", "SigmaMap", "moving_average"]
+
+#: Newton steps inverting sigma(s) (quadratic convergence from a linear guess: ~1e-16 after 5)
+NEWTON_STEPS = 8
 
 
 class Backbone:
@@ -121,3 +127,80 @@ def moving_average(bb: Backbone, t: np.ndarray, win: EndWindow):
         np.asarray(sl, dtype=f),
         np.asarray(sh, dtype=f),
     )
+
+
+class SigmaMap:
+    """A re-parametrization sigma(s) of the path by the time it takes at the velocity limits.
+
+    ``d sigma / ds = rho(s)`` with ``rho = sqrt(sum_i (q_i' / v_i)^2 + c^2) / r_med`` (c a floor,
+    ``floor`` times the median r_med of the root sum, so that the rest-to-rest ends, where q' = 0,
+    keep a finite d s / d sigma), between the nodes the quintic Hermite interpolant of rho's
+    values and first two derivatives (exact from q', q'', q'''): sigma(s) is C^3, and its inverse
+    s(sigma) with three derivatives is found by Newton's method to machine precision.
+
+    Where one joint runs at its velocity limit, |q_i' sd| = v_i, sigma grows linearly in time, and
+    a moving average of sigma*(t) keeps it exactly (the average of a straight line is the line):
+    a sharp velocity dip, where s*(t) bends hard, is straight in sigma.
+    """
+
+    def __init__(
+        self,
+        s: np.ndarray,
+        q1: np.ndarray,
+        q2: np.ndarray,
+        q3: np.ndarray,
+        vel: np.ndarray,
+        floor: float,
+    ) -> None:
+        wt = 1.0 / vel**2
+        r2 = np.sum(q1**2 * wt, axis=1)
+        med = float(np.sqrt(np.median(r2)))
+        med = med if med > 0 else 1.0
+        rho = np.sqrt(r2 + (floor * med) ** 2)
+        d = np.sum(q1 * q2 * wt, axis=1) / rho
+        c = np.sum((q2**2 + q1 * q3) * wt, axis=1) / rho - d**2 / rho
+        rho, d, c = rho / med, d / med, c / med
+        h = np.diff(s)
+        p0, p1, d0, d1 = rho[:-1], rho[1:], h * d[:-1], h * d[1:]
+        c0, c1 = h * h * c[:-1], h * h * c[1:]
+        # rho(s_k + h t) = sum_j a_j t^j (quintic Hermite: value, slope, curvature at both ends)
+        self.a = np.stack(
+            [
+                p0,
+                d0,
+                c0 / 2,
+                -10 * p0 + 10 * p1 - 6 * d0 - 4 * d1 - 1.5 * c0 + 0.5 * c1,
+                15 * p0 - 15 * p1 + 8 * d0 + 7 * d1 + 1.5 * c0 - c1,
+                -6 * p0 + 6 * p1 - 3 * d0 - 3 * d1 - 0.5 * c0 + 0.5 * c1,
+            ],
+            axis=1,
+        )
+        self.s, self.h = s, h
+        self.ia = self.a / np.arange(1, 7)
+        self.sig = np.concatenate([[0.0], np.cumsum(h * np.sum(self.ia, axis=1))])
+        self.S = float(self.sig[-1])
+        tt = np.linspace(0.0, 1.0, 9)
+        #: the least rho at 9 points per stage (> 0 for a usable map)
+        self.min_rho = float(np.min(np.polynomial.polynomial.polyval(tt, self.a.T)))
+
+    def inverse(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """s(sigma) and its first three derivatives d^k s / d sigma^k at ``x`` (sigma units)."""
+        x = np.asarray(x, dtype=np.float64)
+        k = np.clip(np.searchsorted(self.sig, x, side="right") - 1, 0, self.h.size - 1)
+        h, a, ia, s0 = self.h[k], self.a[k], self.ia[k], self.sig[k]
+        t = np.clip((x - s0) / (self.sig[k + 1] - s0), 0.0, 1.0)
+
+        def poly(c: np.ndarray, t: np.ndarray) -> np.ndarray:
+            out = c[:, -1].copy()
+            for j in range(c.shape[1] - 2, -1, -1):
+                out = out * t + c[:, j]
+            return out
+
+        for _ in range(NEWTON_STEPS):
+            f = s0 + h * t * poly(ia, t) - x
+            t = np.clip(t - f / (h * poly(a, t)), 0.0, 1.0)
+        H = poly(a, t)
+        H1 = poly(a[:, 1:] * np.arange(1, 6), t) / h
+        H2 = poly(a[:, 2:] * np.array([2.0, 6.0, 12.0, 20.0]), t) / h**2
+        s = np.where(x <= 0.0, 0.0, np.where(x >= self.S, self.s[-1], self.s[k] + h * t))
+        return s, 1.0 / H, -H1 / H**3, -H2 / H**4 + 3.0 * H1**2 / H**5

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["acceleration_caps", "greatest_profile", "velocity_caps"]
+__all__ = ["acceleration_caps", "greatest_profile", "range_min", "velocity_caps"]
 
 _BIG = 1e30
 _MAX_ROUNDS = 40
@@ -169,3 +169,24 @@ def greatest_profile(
     Ar, Br, ar = _stage_rows(h[::-1], -q1[::-1], q2[::-1], acc[::-1])
     Kf = _backward(Ar, Br, ar, cap[::-1])[::-1]
     return np.minimum(Kb, Kf)
+
+
+def range_min(f: np.ndarray, k1: np.ndarray, k2: np.ndarray) -> np.ndarray:
+    """min(f[k1:k2]) for every pair (1 where the range is empty), by a sparse table."""
+    table = [f]
+    span = 1
+    while 2 * span <= f.size:
+        prev = table[-1]
+        table.append(np.minimum(prev[:-span], prev[span:]))
+        span *= 2
+    out = np.ones(k1.size)
+    ok = k2 > k1
+    length = (k2 - k1)[ok]
+    lev = np.floor(np.log2(length)).astype(int)
+    lo, hi = k1[ok], k2[ok] - (1 << lev)
+    vals = np.empty(lo.size)
+    for L in np.unique(lev):
+        m = lev == L
+        vals[m] = np.minimum(table[L][lo[m]], table[L][hi[m]])
+    out[ok] = vals
+    return out
