@@ -15,6 +15,7 @@ CHAIN_TOL = 5e-5  # |dq - central difference of q| relative to the velocity limi
 LINE_OPT_TOL = {2.0: 0.01, 0.3: 0.03}  # line, window a/j: vs the S-curve optimum (cruise; reversal)
 NEAR_OPT = 1.10  # default window: within 10 % of the vel+acc optimum on a line
 WORST_OPT = 1.25  # on curved paths: within 25 % of the vel+acc lower bound
+DIP_OPT = 1.2  # the default dip path (a 30x velocity dip): within 20 % of it
 
 
 def sinusoid_path(seed: int, n: int = 3, S: float = 4.0):
@@ -147,26 +148,19 @@ def test_sharp_velocity_dip():
     assert np.max(np.abs(law.dq[at_dip, 0]) / vel[0]) > 0.9
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known shortfall: averaging s(t) across a 30x velocity dip breaks the jerk "
-    "cancellation on the velocity-limited arc (7.2x the bound); the retry in sigma, the "
-    "time at the velocity limits, reaches 8.64 s against 6.47 s: 1.34x, not 1.25x",
+@pytest.mark.parametrize(
+    ("width", "height"), [(0.02, 30.0), (0.015, 30.0), (0.03, 30.0), (0.02, 20.0), (0.02, 40.0)]
 )
-def test_sharp_velocity_dip_near_optimal():
-    geometry, S, _n = dip_path()
-    vel, acc, jerk = np.array([0.5, 0.8]), np.array([0.5, 1.0]), np.array([2.0, 4.0])
-    law = retime_joint_path(geometry, S, vel, acc, jerk, n_grid=800)
-    assert law.duration < WORST_OPT * law.lower_bound
-
-
-def test_sharp_velocity_dip_retried_in_sigma():
-    # the plain law is 7.2x the bound there; the retry in sigma keeps it within 1.4x
-    geometry, S, _n = dip_path()
+def test_sharp_velocity_dip_near_optimal(width, height):
+    # the plain law is 5-9x the bound on these; the retry in sigma, with the backbone's speed
+    # capped by the geometry's own jerk there, 1.15-1.24x (the default dip 1.19x)
+    geometry, S, _n = dip_path(width=width, height=height)
     vel, acc, jerk = np.array([0.5, 0.8]), np.array([0.5, 1.0]), np.array([2.0, 4.0])
     law = retime_joint_path(geometry, S, vel, acc, jerk, n_grid=800)
     check_law(law, S, vel, acc, jerk)
-    assert law.duration < 1.4 * law.lower_bound
+    assert law.duration < WORST_OPT * law.lower_bound
+    if (width, height) == (0.02, 30.0):
+        assert law.duration < DIP_OPT * law.lower_bound
 
 
 @pytest.mark.parametrize("D", [2.0, 0.3])

@@ -35,7 +35,9 @@ Method (see :func:`retime_joint_path`):
    steps 2-4 repeat.
 5. **Retry in sigma.** A law longer than :data:`SIGMA_TRIGGER` times the bound (a sharp velocity
    dip) is timed again on the path re-parametrized by sigma, its time at the velocity limits
-   (a velocity-limited arc is straight in sigma, so the average keeps it), and the shorter kept.
+   (a velocity-limited arc is straight in sigma, so the average keeps it), the backbone's speed
+   capped where the geometry's own jerk term would use half a limit
+   (:mod:`longarm.trajectory.timing_sigma`), and the shorter kept.
 """
 
 from __future__ import annotations
@@ -48,7 +50,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from longarm.errors import InputError
-from longarm.trajectory.timing_average import Backbone, EndWindow, SigmaMap, moving_average
+from longarm.trajectory import timing_sigma
+from longarm.trajectory.timing_average import Backbone, EndWindow, moving_average
 from longarm.trajectory.timing_reach import greatest_profile, range_min
 
 __all__ = ["GeometryFn", "TimingLaw", "retime_joint_path"]
@@ -94,14 +97,6 @@ END_JERK_FACTOR = 1.25
 #: shorter kept: a sharp velocity dip (a near-singular pass) bends s*(t) on a time scale far
 #: below the window; in sigma it is straight
 SIGMA_TRIGGER = 1.2
-#: the floor of d sigma / ds as a fraction of its median (the rest-to-rest ends, where q' = 0)
-SIGMA_FLOOR = 0.1
-#: in sigma, a jerk excess r cuts the velocity limit by k^b and the acceleration limit by k^(2b),
-#: k = r^(1/3) (a damped stretch of time: there the excess is the geometry's q3 sd^3, not a
-#: jump of sdd; b = 1 over-cuts over the window's range, measured on the dip path)
-SIGMA_STRETCH = 0.5
-#: backbone solves allowed in sigma (the damped repairs take more rounds)
-SIGMA_ROUNDS = 30
 _KINDS = ("velocity", "acceleration", "jerk")
 
 
@@ -327,6 +322,8 @@ def retime_joint_path(
     window: float | None = None,
     max_rounds: int = 12,
     _stretch: float = 0.0,
+    _beat: float = math.inf,
+    _jerk_cap: bool = False,
 ) -> TimingLaw:
     """Time-optimal rest-to-rest timing of the joint path ``geometry`` meeting velocity,
     acceleration and jerk limits at every sample streamed at ``dt``.
@@ -346,6 +343,9 @@ def retime_joint_path(
             with its ratios, which then may exceed 1).
         _stretch: private, the damped stretch of the jerk repair (0: cut the acceleration
             only); set by the retry in sigma (:data:`SIGMA_TRIGGER`), which it also disables.
+        _beat: private, the retry's duration to beat: a backbone longer than it raises
+            :class:`~longarm.trajectory.timing_sigma.NotShorter`; _jerk_cap: private, cap the
+            backbone's speed by the geometry's own jerk (the retry's first try).
 
     Raises:
         InputError: a bad argument, or a geometry returning a wrong shape or non-finite values.
@@ -389,6 +389,8 @@ def retime_joint_path(
     # start just inside the limits (the in-loop target), the window widened to match
     v_scale = np.full(N, TARGET_RATIO)
     a_scale = np.full(N, TARGET_RATIO)
+    if _jerk_cap:  # in sigma: the geometry's own jerk caps the speed
+        v_scale *= timing_sigma.jerk_scale(gq1, gq3, vel, jerk)
     tau_min /= TARGET_RATIO
     history: list[tuple[float, dict[str, float]]] = []
     best = None
@@ -398,6 +400,8 @@ def retime_joint_path(
         rounds += 1
         x = greatest_profile(gs, d1, d2, vel * v_scale[:, None], acc * a_scale[:, None])
         bb = Backbone(gs, x)
+        if not bb.T < _beat:  # the retry cannot win (its law is longer than the backbone)
+            raise timing_sigma.NotShorter(rounds, geo.calls)
         if rounds == 1 and window is None:
             w_ends = _choose_ends(bb, (gs, gq1, gq2, gq3), lim, 0.5 * tau_min, tau_full, dt)
         win = _window(bb.T, dt, 0.5 * tau_min, w_ends, tau_full)
@@ -441,7 +445,9 @@ def retime_joint_path(
     assert best is not None
     T, s, sd, sdd, sddd, q, (dq, ddq, dddq), worst, tau = best
     if window is None and _stretch == 0.0 and T > SIGMA_TRIGGER * lower:
-        alt, alt_rounds, alt_calls = _retry_in_sigma(geometry, S, (gs, gq1, gq2, gq3), lim, dt, N)
+        alt, alt_rounds, alt_calls = timing_sigma.retry(
+            retime_joint_path, geometry, S, (gs, gq1, gq2, gq3), lim, dt, N, T
+        )
         rounds += alt_rounds
         geo.calls += alt_calls
         if alt is not None and alt[0] < T:
@@ -468,36 +474,6 @@ def retime_joint_path(
         solve_time=time.perf_counter() - t_start,
         history=tuple(history),
     )
-
-
-def _retry_in_sigma(geometry, S, grid, lim, dt, n_grid):
-    """The law of the same path re-timed in sigma, mapped back to s (s = s(sigma), then its
-    time derivatives by the chain rule with d^k s / d sigma^k), or None if it breaks a limit;
-    also the rounds and geometry calls it took."""
-    sm = SigmaMap(*grid, lim[0], SIGMA_FLOOR)
-    if not sm.min_rho > 0.0:
-        return None, 0, 0
-
-    def in_sigma(x: np.ndarray):
-        s, s1, s2, s3 = sm.inverse(x)
-        s1, s2, s3 = s1[:, None], s2[:, None], s3[:, None]
-        q, q1, q2, q3 = geometry(np.clip(s, 0.0, S))
-        return q, q1 * s1, q2 * s1**2 + q1 * s2, q3 * s1**3 + 3.0 * q2 * s1 * s2 + q1 * s3
-
-    law = retime_joint_path(
-        in_sigma, sm.S, *lim, dt=dt, n_grid=n_grid, max_rounds=SIGMA_ROUNDS, _stretch=SIGMA_STRETCH
-    )
-    if max(law.worst_ratio.values()) > 1.0:
-        return None, law.rounds, law.geometry_calls
-    s, s1, s2, s3 = sm.inverse(law.s)
-    s = np.clip(np.maximum.accumulate(s), 0.0, S)
-    s[0], s[-1] = 0.0, S
-    x1, x2, x3 = law.sd, law.sdd, law.sddd
-    sd, sdd = s1 * x1, s2 * x1**2 + s1 * x2
-    sddd = s3 * x1**3 + 3.0 * s2 * x1 * x2 + s1 * x3
-    rates = (law.dq, law.ddq, law.dddq)
-    out = (law.duration, s, sd, sdd, sddd, law.q, rates, law.worst_ratio, law.window)
-    return out, law.rounds, law.geometry_calls
 
 
 def _window(
@@ -584,7 +560,7 @@ def _repair(s_lo, s_hi, gs, ratios, v_scale, a_scale, slack, stretch=0.0) -> Non
         fac = np.minimum(range_min(f, k1, k2), 1.0)
         if p == 1:
             v_scale *= fac
-        elif p == 3 and stretch > 0.0:  # a damped stretch of time (see SIGMA_STRETCH)
+        elif p == 3 and stretch > 0.0:  # a damped stretch of time (timing_sigma.SIGMA_STRETCH)
             v_scale *= fac**stretch
             a_scale *= fac ** (2.0 * stretch)
         else:

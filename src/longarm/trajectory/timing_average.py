@@ -132,11 +132,12 @@ def moving_average(bb: Backbone, t: np.ndarray, win: EndWindow):
 class SigmaMap:
     """A re-parametrization sigma(s) of the path by the time it takes at the velocity limits.
 
-    ``d sigma / ds = rho(s)`` with ``rho = sqrt(sum_i (q_i' / v_i)^2 + c^2) / r_med`` (c a floor,
-    ``floor`` times the median r_med of the root sum, so that the rest-to-rest ends, where q' = 0,
-    keep a finite d s / d sigma), between the nodes the quintic Hermite interpolant of rho's
-    values and first two derivatives (exact from q', q'', q'''): sigma(s) is C^3, and its inverse
-    s(sigma) with three derivatives is found by Newton's method to machine precision.
+    ``d sigma / ds = rho(s)`` with ``rho = (sum_i (q_i' / v_i)^p + c^p)^(1/p) / r_med``, p =
+    ``power`` even (large: near the max-norm, the time at the limit of the fastest joint), c a
+    floor, ``floor`` times the median r_med of the p-norm, so that the rest-to-rest ends,
+    where q' = 0, keep a finite d s / d sigma; between the nodes the quintic Hermite interpolant of
+    rho's values and first two derivatives (exact from q', q'', q'''): sigma(s) is C^3, and its
+    inverse s(sigma) with three derivatives is found by Newton's method to machine precision.
 
     Where one joint runs at its velocity limit, |q_i' sd| = v_i, sigma grows linearly in time, and
     a moving average of sigma*(t) keeps it exactly (the average of a straight line is the line):
@@ -151,14 +152,26 @@ class SigmaMap:
         q3: np.ndarray,
         vel: np.ndarray,
         floor: float,
+        power: int = 2,
     ) -> None:
-        wt = 1.0 / vel**2
-        r2 = np.sum(q1**2 * wt, axis=1)
-        med = float(np.sqrt(np.median(r2)))
+        u, u1, u2 = q1 / vel, q2 / vel, q3 / vel
+        p = power
+        m = np.max(np.abs(u), axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            norm = m * np.sum((u / m[:, None]) ** p, axis=1) ** (1.0 / p)
+        med = float(np.median(np.where(m > 0, norm, 0.0)))
         med = med if med > 0 else 1.0
-        rho = np.sqrt(r2 + (floor * med) ** 2)
-        d = np.sum(q1 * q2 * wt, axis=1) / rho
-        c = np.sum((q2**2 + q1 * q3) * wt, axis=1) / rho - d**2 / rho
+        c = floor * med
+        # rho = (sum_i u_i^p + c^p)^(1/p), p even, evaluated scaled by M (no overflow)
+        M = np.maximum(m, c)[:, None]
+        v, v1, v2 = u / M, u1 / M, u2 / M
+        P = np.sum(v**p, axis=1) + (c / M[:, 0]) ** p
+        P1 = p * np.sum(v ** (p - 1) * v1, axis=1)
+        P2 = p * np.sum((p - 1) * v ** (p - 2) * v1**2 + v ** (p - 1) * v2, axis=1)
+        rho = M[:, 0] * P ** (1.0 / p)
+        g1 = P1 / (p * P)  # rho' / rho
+        d = rho * g1
+        c = rho * (g1**2 + (P2 * P - P1**2) / (p * P**2))
         rho, d, c = rho / med, d / med, c / med
         h = np.diff(s)
         p0, p1, d0, d1 = rho[:-1], rho[1:], h * d[:-1], h * d[1:]
