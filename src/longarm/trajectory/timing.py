@@ -33,6 +33,11 @@ Method (see :func:`retime_joint_path`):
    the limits behind it are scaled down on the s-range the window saw (by about the factor the
    excess asks for: the first repair with a small extra margin, later ones with 1 %), and
    steps 2-4 repeat.
+5. **Retry in sigma.** A law longer than :data:`SIGMA_TRIGGER` times the bound (a sharp velocity
+   dip) is timed again on the path re-parametrized by sigma, its time at the velocity limits
+   (a velocity-limited arc is straight in sigma, so the average keeps it), the backbone's speed
+   capped where the geometry's own jerk term would use half a limit
+   (:mod:`longarm.trajectory.timing_sigma`), and the shorter kept.
 """
 
 from __future__ import annotations
@@ -45,8 +50,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from longarm.errors import InputError
+from longarm.trajectory import timing_sigma
 from longarm.trajectory.timing_average import Backbone, EndWindow, moving_average
-from longarm.trajectory.timing_reach import greatest_profile
+from longarm.trajectory.timing_reach import greatest_profile, range_min
 
 __all__ = ["GeometryFn", "TimingLaw", "retime_joint_path"]
 
@@ -86,6 +92,11 @@ END_CANDIDATES = (0.1, 0.15, 0.2)
 #: END_FRACTION's: the repair then cuts the acceleration limit there by the excess, which on the
 #: paper's path costs less time than the longer window (measured; 1.5 did not converge)
 END_JERK_FACTOR = 1.25
+#: a law longer than this factor over the vel + acc bound is tried again in sigma, the path's
+#: time at its velocity limits (:class:`~longarm.trajectory.timing_average.SigmaMap`), and the
+#: shorter kept: a sharp velocity dip (a near-singular pass) bends s*(t) on a time scale far
+#: below the window; in sigma it is straight
+SIGMA_TRIGGER = 1.2
 _KINDS = ("velocity", "acceleration", "jerk")
 
 
@@ -269,9 +280,6 @@ def _dilate_ends(q1: np.ndarray, q2: np.ndarray, vel: np.ndarray) -> tuple[np.nd
     return q1, q2
 
 
-# -- the timing law: backbone and its moving average ------------------------------------------
-
-
 # -- checks -------------------------------------------------------------------------------------
 
 
@@ -313,6 +321,9 @@ def retime_joint_path(
     n_grid: int = 2500,
     window: float | None = None,
     max_rounds: int = 12,
+    _stretch: float = 0.0,
+    _beat: float = math.inf,
+    _jerk_cap: bool = False,
 ) -> TimingLaw:
     """Time-optimal rest-to-rest timing of the joint path ``geometry`` meeting velocity,
     acceleration and jerk limits at every sample streamed at ``dt``.
@@ -330,6 +341,11 @@ def retime_joint_path(
             WIDEN_AFTER rounds, and 2 END_FRACTION * max_i(2 acc_i / jerk_i) at the two ends.
         max_rounds: most backbone solves before giving up (the best result so far is returned
             with its ratios, which then may exceed 1).
+        _stretch: private, the damped stretch of the jerk repair (0: cut the acceleration
+            only); set by the retry in sigma (:data:`SIGMA_TRIGGER`), which it also disables.
+        _beat: private, the retry's duration to beat: a backbone longer than it raises
+            :class:`~longarm.trajectory.timing_sigma.NotShorter`; _jerk_cap: private, cap the
+            backbone's speed by the geometry's own jerk (the retry's first try).
 
     Raises:
         InputError: a bad argument, or a geometry returning a wrong shape or non-finite values.
@@ -373,6 +389,8 @@ def retime_joint_path(
     # start just inside the limits (the in-loop target), the window widened to match
     v_scale = np.full(N, TARGET_RATIO)
     a_scale = np.full(N, TARGET_RATIO)
+    if _jerk_cap:  # in sigma: the geometry's own jerk caps the speed
+        v_scale *= timing_sigma.jerk_scale(gq1, gq3, vel, jerk)
     tau_min /= TARGET_RATIO
     history: list[tuple[float, dict[str, float]]] = []
     best = None
@@ -382,6 +400,8 @@ def retime_joint_path(
         rounds += 1
         x = greatest_profile(gs, d1, d2, vel * v_scale[:, None], acc * a_scale[:, None])
         bb = Backbone(gs, x)
+        if not bb.T < _beat:  # the retry cannot win (its law is longer than the backbone)
+            raise timing_sigma.NotShorter(rounds, geo.calls)
         if rounds == 1 and window is None:
             w_ends = _choose_ends(bb, (gs, gq1, gq2, gq3), lim, 0.5 * tau_min, tau_full, dt)
         win = _window(bb.T, dt, 0.5 * tau_min, w_ends, tau_full)
@@ -420,10 +440,18 @@ def retime_joint_path(
         if window is None and rounds == WIDEN_AFTER and worst["jerk"] > TARGET_RATIO:
             tau_min = max(tau_min, tau_full / TARGET_RATIO)  # the short window did not settle
         slack = FIRST_REPAIR_SLACK if rounds == 1 else (REPAIR_SLACK,) * 3
-        _repair(s_lo, s_hi, gs, ratios, v_scale, a_scale, slack)
+        _repair(s_lo, s_hi, gs, ratios, v_scale, a_scale, slack, _stretch)
 
     assert best is not None
     T, s, sd, sdd, sddd, q, (dq, ddq, dddq), worst, tau = best
+    if window is None and _stretch == 0.0 and T > SIGMA_TRIGGER * lower:
+        alt, alt_rounds, alt_calls = timing_sigma.retry(
+            retime_joint_path, geometry, S, (gs, gq1, gq2, gq3), lim, dt, N, T
+        )
+        rounds += alt_rounds
+        geo.calls += alt_calls
+        if alt is not None and alt[0] < T:
+            T, s, sd, sdd, sddd, q, (dq, ddq, dddq), worst, tau = alt
     t = np.arange(s.size) * dt
     t[-1] = T
     return TimingLaw(
@@ -510,28 +538,7 @@ def _fd_ratios(q: np.ndarray, dt: float, lim: np.ndarray) -> list[np.ndarray]:
     return out
 
 
-def _range_min(f: np.ndarray, k1: np.ndarray, k2: np.ndarray) -> np.ndarray:
-    """min(f[k1:k2]) for every pair (1 where the range is empty), by a sparse table."""
-    table = [f]
-    span = 1
-    while 2 * span <= f.size:
-        prev = table[-1]
-        table.append(np.minimum(prev[:-span], prev[span:]))
-        span *= 2
-    out = np.ones(k1.size)
-    ok = k2 > k1
-    length = (k2 - k1)[ok]
-    lev = np.floor(np.log2(length)).astype(int)
-    lo, hi = k1[ok], k2[ok] - (1 << lev)
-    vals = np.empty(lo.size)
-    for L in np.unique(lev):
-        m = lev == L
-        vals[m] = np.minimum(table[L][lo[m]], table[L][hi[m]])
-    out[ok] = vals
-    return out
-
-
-def _repair(s_lo, s_hi, gs, ratios, v_scale, a_scale, slack) -> None:
+def _repair(s_lo, s_hi, gs, ratios, v_scale, a_scale, slack, stretch=0.0) -> None:
     """Scale the limits down at every node by the worst factor among the samples whose window
     [s_lo, s_hi] of the backbone covered it (those samples form a contiguous range, because the
     window's ends s*(t - w) and s*(t + w) increase with t, |w'| < 1)."""
@@ -550,8 +557,11 @@ def _repair(s_lo, s_hi, gs, ratios, v_scale, a_scale, slack) -> None:
         cut = TARGET_RATIO * (1.0 - slack[p - 1])
         k = (np.clip(r, TARGET_RATIO, 1e6) / cut) ** (1.0 / p)
         f = np.where(r > TARGET_RATIO * (1 + 1e-6), 1.0 / k, 1.0)
-        fac = np.minimum(_range_min(f, k1, k2), 1.0)
+        fac = np.minimum(range_min(f, k1, k2), 1.0)
         if p == 1:
             v_scale *= fac
+        elif p == 3 and stretch > 0.0:  # a damped stretch of time (timing_sigma.SIGMA_STRETCH)
+            v_scale *= fac**stretch
+            a_scale *= fac ** (2.0 * stretch)
         else:
             a_scale *= fac**p
