@@ -37,3 +37,16 @@ def test_readme_figures_exist():
     assert len(names) >= 2, "the README shows Fig. 3 and Fig. 8"
     for name in names:
         assert (ROOT / name).is_file(), name
+
+
+def test_the_stop_on_the_column_axis_example_runs(capsys):
+    """The re-timing section's example: in to the column axis, a self-motion, out; the
+    numbers it states are today's."""
+    blocks = _blocks("python")
+    namespace: dict = {}
+    exec(compile(blocks[0], "README.md quick start", "exec"), namespace)
+    exec(compile(blocks[1], "README.md stop on the column axis", "exec"), namespace)
+    tr = namespace["tr"]
+    assert tr.report.feasible
+    assert abs(tr.t[-1] - 15.6) < 0.05
+    assert any("waits for 7.100 s" in n for n in tr.report.notes)

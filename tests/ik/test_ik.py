@@ -155,30 +155,39 @@ def test_wrist_centre_on_the_joint1_axis(arm):
     assert (result.singularity[result.valid] & Singularity.SHOULDER).all()
 
 
-def test_a_rounding_miss_of_the_joint1_axis_holds_q1_and_a_real_one_does_not(arm):
-    """Within SHOULDER_LOCK_M of the axis q1 is the reference's (a path meant to reach the axis
-    misses it by rounding, and must not turn q1 there); the pose error is the miss. Outside it
-    the exact q1 comes back. Batch and one-pose kernels alike."""
-    from longarm.ik.branches import SHOULDER_LOCK_M
+def test_a_rounding_miss_of_the_joint1_axis_holds_q1_in_path_following(arm):
+    """The path follower's solver (``holding()``) takes q1 from the reference within
+    HOLD_SHOULDER_M of the axis (a path meant to reach the axis misses it by rounding, and must
+    not turn q1 there; the pose error is the miss); outside it, and in the plain solver down
+    to SHOULDER_LOCK_M, the exact q1 comes back. Batch and one-pose kernels alike."""
+    from longarm.ik.branches import HOLD_SHOULDER_M, SHOULDER_LOCK_M
 
     q = np.array([0.0, 0.0, 1.4679, 2.2387, -2.1358, 0.0, -np.pi / 2])  # A near the axis
     T0 = arm.fk(q)
     centre = T0[:3, 3] - arm.ik_solver.d7 * T0[:3, 2]
     ref = np.array([0.7, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
-    for miss, held in ((1e-16, True), (0.5 * SHOULDER_LOCK_M, True), (3 * SHOULDER_LOCK_M, False)):
+    held_solver = arm.ik_solver.holding()
+    assert held_solver.holding() is held_solver and arm.ik_solver.holding() is held_solver
+    cases = (
+        (held_solver, 1e-16, True),
+        (held_solver, 0.5 * HOLD_SHOULDER_M, True),
+        (held_solver, 3 * HOLD_SHOULDER_M, False),
+        (arm.ik_solver, 0.5 * SHOULDER_LOCK_M, True),
+        (arm.ik_solver, 100 * SHOULDER_LOCK_M, False),
+    )
+    for solver, miss, held in cases:
         T = T0.copy()
         T[:3, 3] += np.array([-centre[0], miss - centre[1], 0.0])  # A at (0, miss)
-        batch = arm.ik(T[None], 0.0, q_ref=ref[None])
-        one = arm.ik(T, 0.0, q_ref=ref)
+        batch = solver.solve(T[None], 0.0, q_ref=ref[None])
+        one = solver.solve(T, 0.0, q_ref=ref)
         front = batch.branch("front/up/noflip")[0]
         np.testing.assert_allclose(one.branch("front/up/noflip"), front, atol=1e-13)
+        err = np.abs(arm.fk(front)[:3, 3] - T[:3, 3]).max()
         if held:
             assert front[0] == pytest.approx(0.7, abs=1e-15)
-            err = np.abs(arm.fk(front)[:3, 3] - T[:3, 3]).max()
             assert err <= 2.0 * miss + FK_TOL_M
         else:
-            assert front[0] == pytest.approx(np.pi / 2, abs=1e-9)
-            assert np.abs(arm.fk(front)[:3, 3] - T[:3, 3]).max() < FK_TOL_M
+            assert front[0] == pytest.approx(np.pi / 2, abs=1e-9) and err < FK_TOL_M
 
 
 def test_single_pose_matches_batch(arm, rng):

@@ -216,3 +216,21 @@ def test_the_stop_costs_the_same_whether_the_path_misses_the_axis_by_rounding(ar
     _, tr = crane_stop
     exact = arm.retime(_crane_stop("so3"), 0.0)
     assert abs(tr.t[-1] - exact.t[-1]) <= 2e-3
+
+
+def test_a_curved_stop_on_the_wrist_singularity_fails_fast_with_a_reason(arm):
+    """Known limit: into the wrist singularity about one axis, out about another (the joint-5
+    axis and the tool axis aligned at the stop). The free angle spins on the curved approach
+    faster than the timing resolves; the re-timing says so at once instead of growing its
+    timing without end."""
+    from longarm import PathSequence, Waypoint
+    from longarm.geometry import rotations as rot
+
+    q_s = np.array([0.3, 0.0, 0.4, -0.2, 0.7, -np.pi / 2, -0.5])  # theta6 = 0
+    T_s = arm.fk(q_s)
+    R_s, p = T_s[:3, :3], T_s[:3, 3]
+    tilt = [R_s @ rot.exp_so3(np.array(v)) for v in ([0.3, 0, 0], [0, 0.3, 0])]
+    w0, w1, w2 = (Waypoint(p, rot.matrix_to_quat_wxyz(R)) for R in (tilt[0], R_s, tilt[1]))
+    path = PathSequence([BSplinePath([w0, w1], 5.0), BSplinePath([w1, w2], 5.0)])
+    with pytest.raises(InputError, match="cannot be re-timed within reason"):
+        arm.retime(path, 0.0)

@@ -12,7 +12,6 @@ import numba
 
 from longarm.ik.branches import (
     _TWO_PI,
-    _WRIST_LOCK_SIN,
     SINGULAR_SIN_TOL,
     IKFailure,
     Singularity,
@@ -41,13 +40,15 @@ def _pose(T, c, q2, ref0, ref4, enforce, residual, q, f, u):
     """The scalar kernel (:meth:`longarm.ik.scalar.ScalarKernel.solve`) on one pose, written
     into q (8, 7), f (3, 8), u (4, 8). ``c``: offsets (0-6), d1, L2, L3, L4, d7 (7-11), the
     reach, shoulder and shoulder-lock tolerances (12-14), lower (15-21) and upper (22-28)
-    limits with the margin of the within-limits test. Returns the number of valid slots."""
+    limits with the margin of the within-limits test, the wrist lock (29). Returns the number of
+    valid slots."""
     pi = math.pi
     two_pi = _TWO_PI
     nan = math.nan
     off0, off1, off2, off3, off4, off5, off6 = c[0], c[1], c[2], c[3], c[4], c[5], c[6]
     d1, L2, L3, L4, d7 = c[7], c[8], c[9], c[10], c[11]
     reach_tol, shoulder_tol, shoulder_lock = c[12], c[13], c[14]
+    wrist_lock = c[29]
     r00, r01, r02, px = T[0, 0], T[0, 1], T[0, 2], T[0, 3]
     r10, r11, r12, py = T[1, 0], T[1, 1], T[1, 2], T[1, 3]
     r20, r21, r22, pz = T[2, 0], T[2, 1], T[2, 2], T[2, 3]
@@ -139,7 +140,7 @@ def _pose(T, c, q2, ref0, ref4, enforce, residual, q, f, u):
             w00, w10, w20 = cp * m00 - sp * r20, -sp * m00 - cp * r20, m10
             sb = math.sqrt(w02 * w02 + w12 * w12)
             b = math.atan2(sb, w22)
-            if sb < _WRIST_LOCK_SIN:
+            if sb < wrist_lock:
                 a = ref4 + off4
                 ca, sa = math.cos(a), math.sin(a)
             else:

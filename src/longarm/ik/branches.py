@@ -11,6 +11,8 @@ from longarm.errors import InputError, UnreachableError
 
 __all__ = [
     "BRANCH_LABELS",
+    "HOLD_SHOULDER_M",
+    "HOLD_WRIST_SIN",
     "Q2_TOL",
     "REACH_TOL_M",
     "SHOULDER_LOCK_M",
@@ -38,17 +40,22 @@ REACH_TOL_M = 1e-10
 SINGULAR_SIN_TOL = 1e-6
 #: Wrist centre closer than this to the joint-1 axis: flagged shoulder-singular [m].
 SHOULDER_TOL_M = 1e-6
-#: Below these the free angle is taken from the reference: sin(theta6) below WRIST_LOCK_SIN
-#: (the pose error is at most about pi times it), the wrist centre within SHOULDER_LOCK_M of
-#: the joint-1 axis [m] (a pose error of at most twice it, and only where the path really
-#: passes that close in another direction; a path meant to reach the axis costs just its miss).
-#: The shoulder's lock is far above rounding on purpose: a path meant to reach the axis misses
-#: it by ~1e-16 m (a quaternion's cos(pi/2) is 6e-17), and outside the lock that miss turns q1
-#: by about miss/r; at the lock's edge its rate, ~ miss/lock^2, must stay far below what a
-#: 1 kHz jerk check resolves (1e-8 m is not enough for the crane-stop test in
-#: tests/trajectory/test_retime.py; 1e-7 m is).
+#: Below these the free angle is numerically undetermined and taken from the reference; the
+#: pose error this costs is at most about pi times the value (sin theta6), or twice it [m].
 WRIST_LOCK_SIN = 1e-13
-SHOULDER_LOCK_M = 1e-7
+SHOULDER_LOCK_M = 1e-13
+#: The locks of path following (:meth:`longarm.ik.pieper.PieperIK.holding`). The shoulder's is
+#: far above rounding on purpose: a path meant to reach the joint-1 axis (a stop above the
+#: column) misses it by rounding (~1e-16 m: a quaternion's cos(pi/2) is 6e-17), and outside the
+#: lock that miss turns q1 by about miss/distance; at the lock's edge its rate, ~ miss/lock^2,
+#: must stay far below what a 1 kHz jerk check resolves (1e-8 m is not enough for the
+#: crane-stop test in tests/trajectory/test_retime.py, 1e-7 m is). Holding costs a position
+#: error only where a path really passes that close to the axis in another direction: at most
+#: 2e-7 m (scaled with the arm's reach). The wrist's stays the plain lock: on a curved approach
+#: into the wrist singularity q5 really turns, and a wider lock would cut that turn off with a
+#: jump of its rate.
+HOLD_WRIST_SIN = 1e-13
+HOLD_SHOULDER_M = 1e-7
 _WRIST_LOCK_SIN = WRIST_LOCK_SIN
 _SHOULDER_LOCK_M = SHOULDER_LOCK_M
 _TWO_PI = 2.0 * np.pi

@@ -54,7 +54,8 @@ def constants(ik) -> np.ndarray:
     hi = np.asarray(ik.q_upper, dtype=np.float64) + 1e-12
     head = [ik.d1, ik.L2, ik.L3, ik.L4, ik.d7, ik.reach_tol_m, ik.shoulder_tol_m]
     head.append(ik.shoulder_lock_m)
-    return np.concatenate([np.asarray(ik.offsets, dtype=np.float64), head, lo, hi])
+    tail = [ik.wrist_lock_sin]
+    return np.concatenate([np.asarray(ik.offsets, dtype=np.float64), head, lo, hi, tail])
 
 
 def kernels() -> tuple | None:

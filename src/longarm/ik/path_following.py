@@ -167,9 +167,17 @@ def solve_path(
     elif q_start is not None:
         q_ref0 = as_finite_array(q_start, "q_start", shape=(7,))
         if flags[0].any():
-            qs0 = ik.solve(
-                T[0], q2, q_ref=wrap_angle(q_ref0), residual=False, enforce_limits=enforce_limits
-            ).q
+            qs0 = (
+                ik.holding()
+                .solve(
+                    T[0],
+                    q2,
+                    q_ref=wrap_angle(q_ref0),
+                    residual=False,
+                    enforce_limits=enforce_limits,
+                )
+                .q
+            )
             qs = qs.copy()
             qs[0] = qs0
         moves0 = _moves(q_ref0, qs[0])
@@ -193,6 +201,7 @@ def solve_path(
     qj = np.ascontiguousarray(qs.transpose(2, 1, 0))  # (7, 8, n): the IK's own layout
     resolve = np.asarray((flags & _RESOLVE).any(axis=1))
     resolve_at = np.flatnonzero(resolve)
+    held = ik.holding()  # the singular samples: the free angle held where the pose allows
     chosen = np.empty(n, dtype=np.intp)
     step = np.zeros(n)
     chosen[0] = i = slot
@@ -201,7 +210,9 @@ def solve_path(
     while k < n:
         if resolve[k] or slow_prev:
             q_prev = override[k - 1] if (k - 1) in override else qs[k - 1, i]
-            cand = ik.solve(T[k], q2, q_ref=q_prev, residual=False, enforce_limits=enforce_limits).q
+            cand = held.solve(
+                T[k], q2, q_ref=q_prev, residual=False, enforce_limits=enforce_limits
+            ).q
             m = _moves(q_prev, cand)
             chosen[k] = i = int(np.argmin(m))
             override[k], step[k] = cand[i], float(m[i])
@@ -308,7 +319,7 @@ def _crossing(
         if shoulder:
             pA = T[:, :3, 3] - ik.d7 * T[:, :3, 2]
             return np.hypot(pA[:, 0], pA[:, 1])
-        sols = ik.solve(T, q2, q_ref=ref, residual=False, on_unreachable="nan").q
+        sols = ik.holding().solve(T, q2, q_ref=ref, residual=False, on_unreachable="nan").q
         slot = np.argmin(_moves(ref, sols), axis=-1)
         q6 = np.take_along_axis(sols[..., 5], slot[:, None], axis=1)[:, 0]
         return np.nan_to_num(np.abs(np.sin(q6 + off5)), nan=np.inf)

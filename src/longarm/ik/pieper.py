@@ -15,15 +15,16 @@ Eight slots, index ``4 * shoulder + 2 * elbow + wrist``; labels in :data:`BRANCH
 Numerics (tolerances are scaled to a 15 m arm): the elbow's sine comes from Heron's formula (no
 ``acos`` near the stretched or folded arm); q7 is computed from the residual rotation once q5
 and q6 are known, so the pose is reproduced to rounding even within 1e-7 rad of the wrist
-singularity, where q5 and q7 are individually ill-determined. Exactly at a singularity the free
-angle (q1 with A on the joint-1 axis, q5 with the wrist aligned) is taken from a reference.
+singularity. Exactly at a singularity the free angle (q1 with A on the joint-1 axis, q5 with the
+wrist aligned) is taken from a reference (within wider locks in path following: ``holding``).
 """
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -51,6 +52,8 @@ from longarm.ik.branches import (
     _TWO_PI,
     _WRIST_LOCK_SIN,
     BRANCH_LABELS,
+    HOLD_SHOULDER_M,
+    HOLD_WRIST_SIN,
     Q2_TOL,
     REACH_TOL_M,
     SHOULDER_TOL_M,
@@ -180,7 +183,8 @@ class PieperIK:
         scale = data.length_scale
         self.reach_tol_m = REACH_TOL_M * scale
         self.shoulder_tol_m = SHOULDER_TOL_M * scale
-        self.shoulder_lock_m = _SHOULDER_LOCK_M * scale
+        self.shoulder_lock_m, self.wrist_lock_sin = _SHOULDER_LOCK_M * scale, _WRIST_LOCK_SIN
+        self._length_scale, self._holding = scale, cast("PieperIK | None", None)  # holding()
         dh = data.dh_array
         half = np.pi / 2
         alpha_ok = np.allclose(dh[:, 3], [-half, 0.0, 0.0, 0.0, -half, half, 0.0], atol=1e-15)
@@ -189,16 +193,15 @@ class PieperIK:
         )
         if not (alpha_ok and zero_ok):
             raise RobotDataError(
-                "the analytic IK needs the paper's structure: alpha = (-pi/2, 0, 0, 0, -pi/2, pi/2, 0), "
-                "a1 = a5 = a6 = a7 = 0, d2..d6 = 0",
+                "the analytic IK needs the paper's structure: alpha = (-pi/2, 0, 0, 0, -pi/2, "
+                "pi/2, 0), a1 = a5 = a6 = a7 = 0, d2..d6 = 0",
                 path=data.source,
                 field="dh",
                 value=dh,
             )
         self.offsets = dh[:, 0].copy()
-        self.d1 = float(dh[0, 1])
+        self.d1, self.d7 = float(dh[0, 1]), float(dh[6, 1])
         self.L2, self.L3, self.L4 = (float(x) for x in dh[1:4, 2])
-        self.d7 = float(dh[6, 1])
         self.joint2_angles = tuple(data.joint2_angles)
         self.q_lower, self.q_upper = data.q_lower, data.q_upper
         from longarm.ik.scalar import ScalarKernel  # it imports this module's constants
@@ -206,6 +209,18 @@ class PieperIK:
         self._scalar = ScalarKernel(self)
         self._q2_canonical = {a: a for a in self.joint2_angles}
         self._jit_c = _jit.constants(self)  # the compiled kernels' constants (ik.jit)
+
+    def holding(self) -> PieperIK:
+        """This solver with the path follower's locks (``branches.HOLD_SHOULDER_M``,
+        ``HOLD_WRIST_SIN``): a path meant to reach a singularity, which misses it by rounding,
+        holds the free joint still."""
+        if self._holding is None:
+            held = copy.copy(self)
+            held.shoulder_lock_m = HOLD_SHOULDER_M * self._length_scale
+            held.wrist_lock_sin, held._holding = HOLD_WRIST_SIN, held
+            held._scalar, held._jit_c = type(self._scalar)(held), _jit.constants(held)
+            self._holding = held
+        return self._holding
 
     def check_q2(self, q2: float) -> float:
         """The robot's joint-2 angle within :data:`~longarm.ik.branches.Q2_TOL` of ``q2`` [rad]
@@ -573,7 +588,7 @@ def _elbow_wrist(xp, ik: PieperIK, q2, shoulder, elbow, ref5, sh, rot):
     w00, w10, w20 = cp * m00 - sp * r20, -sp * m00 - cp * r20, m10
     sb = xp.hypot(w02, w12)
     b = xp.atan2(sb, w22)
-    locked = sb < _WRIST_LOCK_SIN
+    locked = sb < ik.wrist_lock_sin
     a_ref, ca_ref, sa_ref = ref5
     sbs = xp.maximum(sb, _TINY)
     a = xp.where(locked, a_ref, xp.atan2(w12, w02))

@@ -22,7 +22,6 @@ from typing import TYPE_CHECKING
 
 from longarm.ik.branches import (
     _TWO_PI,
-    _WRIST_LOCK_SIN,
     SINGULAR_SIN_TOL,
     IKFailure,
     Singularity,
@@ -58,6 +57,7 @@ class ScalarKernel:
         self.reach_tol_m = ik.reach_tol_m
         self.shoulder_tol_m = ik.shoulder_tol_m
         self.shoulder_lock_m = ik.shoulder_lock_m
+        self.wrist_lock_sin = ik.wrist_lock_sin
         # the margin of PieperIK.solve's within-limits test, applied the same way
         self.lo = tuple(float(x) for x in ik.q_lower - 1e-12)
         self.hi = tuple(float(x) for x in ik.q_upper + 1e-12)
@@ -217,7 +217,7 @@ class ScalarKernel:
                 w00, w10, w20 = cp * m00 - sp * r20, -sp * m00 - cp * r20, m10
                 sb = sqrt(w02 * w02 + w12 * w12)
                 b = atan2(sb, w22)
-                if sb < _WRIST_LOCK_SIN:
+                if sb < self.wrist_lock_sin:
                     a = ref4 + off4
                     ca, sa = cos(a), sin(a)
                 else:

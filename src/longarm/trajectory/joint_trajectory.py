@@ -21,7 +21,6 @@ import numpy as np
 
 from longarm.errors import InputError
 from longarm.geometry.se3 import pose_error
-from longarm.ik.branches import WRIST_LOCK_SIN
 from longarm.ik.path_following import (
     DEFAULT_MAX_STEP,
     IKPathResult,
@@ -211,7 +210,10 @@ def joint_rates(
             ddq[:, j] = x[col]
         inv_frobenius = rates.inverse_frobenius()
     p_wrist = np.stack(p[WRIST_JOINTS[0]], axis=1)
-    _free_angle_rates(arm, rates, q, p_wrist, samples, dq, ddq, solver.shoulder_lock_m)
+    held = solver.holding()  # the locks the path follower holds free angles with
+    _free_angle_rates(
+        arm, rates, q, p_wrist, samples, dq, ddq, held.shoulder_lock_m, held.wrist_lock_sin
+    )
     return JointRates(
         q=q,
         dq=dq,
@@ -289,13 +291,14 @@ def _free_angle_rates(
     dq: np.ndarray,
     ddq: np.ndarray,
     shoulder_lock_m: float,
+    wrist_lock_sin: float,
 ) -> None:
-    """At samples where the IK holds a free angle (|sin theta6| below
-    :data:`~longarm.ik.branches.WRIST_LOCK_SIN`: q5; the wrist centre within
-    the IK's ``shoulder_lock_m`` of the joint-1 axis: q1), its rate is zero and the other joints solve
-    the twist by least squares (the system is consistent there); dq, ddq are fixed in place."""
+    """At samples where the path follower holds a free angle (|sin theta6| below
+    ``wrist_lock_sin``: q5; the wrist centre within ``shoulder_lock_m`` of the joint-1 axis:
+    q1), its rate is zero and the other joints solve the twist by least squares (the system is
+    consistent there); dq, ddq are fixed in place."""
     off6 = arm.robot_data.dh_array[5, 0]
-    wrist = np.abs(np.sin(q[:, 5] + off6)) < WRIST_LOCK_SIN
+    wrist = np.abs(np.sin(q[:, 5] + off6)) < wrist_lock_sin
     shoulder = np.hypot(p_wrist[:, 0], p_wrist[:, 1]) < shoulder_lock_m
     rows = np.flatnonzero(wrist | shoulder)
     if rows.size == 0:

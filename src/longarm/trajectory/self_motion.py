@@ -59,7 +59,8 @@ class SelfMotion:
         lam = np.asarray(lam, dtype=np.float64)
         refs = self.q_from + lam[:, None] * self.delta
         T = np.broadcast_to(self.T, (lam.shape[0], 4, 4))
-        sols = self.solver.solve(T, self.q2, q_ref=wrap_angle(refs), residual=False).q
+        held = self.solver.holding()  # the path follower's locks: the pose is (just) singular
+        sols = held.solve(T, self.q2, q_ref=wrap_angle(refs), residual=False).q
         out = np.empty((lam.shape[0], 7))
         prev = self.q_from
         for k in range(lam.shape[0]):

@@ -58,6 +58,10 @@ __all__ = ["GeometryFn", "TimingLaw", "retime_joint_path"]
 
 GeometryFn = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
 
+#: a timing longer than this factor times the vel+acc optimum, plus the margin [s], is given
+#: up with an error (a geometry the timing cannot resolve; the repairs would only grow it)
+GIVE_UP_FACTOR = 20.0
+GIVE_UP_MARGIN_S = 30.0
 #: ratio the in-loop checks aim below (leaves room for what the grid geometry does not see)
 TARGET_RATIO = 0.999
 #: relative extra cut applied with every repair after the first, so that repairs converge from
@@ -406,6 +410,15 @@ def retime_joint_path(
             w_ends = _choose_ends(bb, (gs, gq1, gq2, gq3), lim, 0.5 * tau_min, tau_full, dt)
         win = _window(bb.T, dt, 0.5 * tau_min, w_ends, tau_full)
         T = bb.T + win.w0 + win.w1
+        if _beat == math.inf and T > GIVE_UP_FACTOR * lower + GIVE_UP_MARGIN_S:
+            raise InputError(
+                f"the path cannot be re-timed within reason: its timing would take {T:.4g} s "
+                f"against a velocity+acceleration optimum of {lower:.4g} s (the joint path "
+                "turns faster somewhere than the timing resolves, as on a curved approach "
+                "exactly into the wrist singularity); move the waypoints off the singularity",
+                value=T,
+                field="path",
+            )
         M = round(T / dt)
         t = np.arange(M + 1) * dt
         t[-1] = T
