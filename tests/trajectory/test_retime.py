@@ -220,9 +220,9 @@ def test_the_stop_costs_the_same_whether_the_path_misses_the_axis_by_rounding(ar
 
 def test_a_curved_stop_on_the_wrist_singularity_fails_fast_with_a_reason(arm):
     """Known limit: into the wrist singularity about one axis, out about another (the joint-5
-    axis and the tool axis aligned at the stop). The free angle spins on the curved approach
-    faster than the timing resolves; the re-timing says so at once instead of growing its
-    timing without end."""
+    axis and the tool axis aligned at the stop). Within ~1e-6 of theta6 = 0 the free angle is
+    known only to rounding / sin(theta6), too coarse for the 1 kHz jerk check; the re-timing
+    says so at once instead of growing its timing without end."""
     from longarm import PathSequence, Waypoint
     from longarm.geometry import rotations as rot
 

@@ -17,6 +17,13 @@ The start branch: when ``q_start`` is not given, every IK branch at the first po
 along the path; the first (fastest) of those that keep every joint within its position limits is
 taken. When no shoulder family reaches the whole path, the error says which, when and by how
 much (:func:`longarm.ik.reachability.explain_unreachable`).
+
+Stops on a singularity: where the path reaches a singularity exactly and leaves it with another
+free angle than it arrived with (:class:`~longarm.errors.SingularCrossingError`; a
+:class:`~longarm.path.compose.PathSequence` in to the column axis and out another way), the
+path is cut there into stretches timed from rest to rest, and between them the free joint turns
+with the tool standing still (:mod:`longarm.trajectory.self_motion`), timed by the same law; so
+at a singular start from a ``q_start`` with another free angle.
 """
 
 from __future__ import annotations

@@ -414,8 +414,8 @@ def retime_joint_path(
             raise InputError(
                 f"the path cannot be re-timed within reason: its timing would take {T:.4g} s "
                 f"against a velocity+acceleration optimum of {lower:.4g} s (the joint path "
-                "turns faster somewhere than the timing resolves, as on a curved approach "
-                "exactly into the wrist singularity); move the waypoints off the singularity",
+                "turns faster or rougher somewhere than the timing resolves, as near a stop "
+                "exactly on the wrist singularity); move the waypoints off the singularity",
                 value=T,
                 field="path",
             )
