@@ -234,3 +234,27 @@ def test_a_curved_stop_on_the_wrist_singularity_fails_fast_with_a_reason(arm):
     path = PathSequence([BSplinePath([w0, w1], 5.0), BSplinePath([w1, w2], 5.0)])
     with pytest.raises(InputError, match="cannot be re-timed within reason"):
         arm.retime(path, 0.0)
+
+
+def test_a_path_sequence_stops_at_its_joins_and_each_leg_is_timed_alone(arm):
+    """Two legs with a corner between them (at rest there): the re-timing stops at the join
+    and times each leg as if alone; the total is the sum (the timing law alone cannot make a
+    corner at rest in the middle of a stretch)."""
+    from longarm import PathSequence, Waypoint
+
+    down = [0.0, 1.0, 0.0, 0.0]
+    corner = [1.0, 1.0, 9.0]
+    legs = [
+        BSplinePath([Waypoint(a, down), Waypoint(b, down)], 6.0)
+        for a, b in (([3.0, 0.0, 9.0], corner), (corner, [0.0, 3.0, 9.0]))
+    ]
+    tr = arm.retime(PathSequence(legs), 0.0)
+    alone = [arm.retime(leg, 0.0).t[-1] for leg in legs]
+    assert tr.report.feasible
+    assert abs(tr.t[-1] - sum(alone)) < 1e-9
+    k = int(np.searchsorted(tr.t, alone[0] - 1e-12))
+    assert tr.path_time[k] == 6.0 and np.all(tr.dq[k] == 0.0)
+    d, dt = arm.robot_data, 1e-3
+    q = tr.q[:-1]
+    for n, lim in ((1, d.velocity_limits), (2, d.acceleration_limits), (3, d.jerk_limits)):
+        assert np.max(np.abs(np.diff(q, n, axis=0)) / dt**n / lim) <= 1 + RATIO_TOL

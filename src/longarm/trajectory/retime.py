@@ -28,6 +28,7 @@ at a singular start from a ``q_start`` with another free angle.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
@@ -79,6 +80,9 @@ SURVEY_DT = 1e-2
 EXPLAIN_DT = 1e-3
 #: Most exact singular crossings (self-motions) planned along one path.
 MAX_CROSSINGS = 50
+#: A stretch of the path shorter than this [s of path time] between a crossing and the next
+#: stop is not timed (the tool is there already, to far below the IK's tolerances).
+MIN_STRETCH_S = 1e-9
 
 
 class PathGeometry:
@@ -291,50 +295,62 @@ def _pieces(
     q_start: np.ndarray | str,
     dt: float,
 ) -> tuple[list[_Piece], list[str]]:
-    """The rest-to-rest pieces of the re-timed path: stretches between exact singular
-    crossings, and the self-motions at them (and at a singular start)."""
+    """The rest-to-rest pieces of the re-timed path: stretches between the path's own stops
+    (a :class:`~longarm.path.compose.PathSequence`'s joins) and its exact singular crossings,
+    and the self-motions at those (and at a singular start)."""
     pieces: list[_Piece] = []
     notes: list[str] = []
-    s0, q_from, S = 0.0, q_start, float(path.duration)
-    for _ in range(MAX_CROSSINGS + 2):
-        rest = path if s0 == 0.0 else PathWindow(path, s0, S)
-        try:
-            law, jr, samples = _timed(arm, solver, rest, q2, q_from, dt)
-        except SingularStartError as exc:
-            if pieces or not isinstance(q_from, np.ndarray | list | tuple):
-                raise
-            # the tool waits at its start pose while the free joint turns to the angle the
-            # path leaves with, then follows the path
-            q_from = np.asarray(q_from, dtype=np.float64)
-            why = "the path starts on a singularity and leaves it with that angle"
-            turn, note = _turn(arm, solver, path, q2, 0.0, q_from, exc.departs, dt, 0, why)
-            pieces.append(turn)
-            notes.append(note)
-            q_from = turn.q[-1]
-            continue
-        except SingularCrossingError as exc:
-            s_c = s0 + exc.path_time
-            law, jr, samples = _timed(arm, solver, PathWindow(path, s0, s_c), q2, q_from, dt)
+    S = float(path.duration)
+    stops = sorted(float(x) for x in getattr(path, "joins", ()) if 0.0 < float(x) < S)
+    bounds = [0.0, *stops, S]
+    q_from: np.ndarray | str = q_start
+    turns = 0
+    for lo, hi in itertools.pairwise(bounds):
+        s0 = lo
+        while hi - s0 > MIN_STRETCH_S:
+            if turns > MAX_CROSSINGS:
+                raise PathContinuityError(
+                    f"the path reaches singularities exactly in more than {MAX_CROSSINGS} "
+                    "places; move waypoints off them",
+                    sample=0,
+                    joint=0,
+                    step=0.0,
+                )
+            part = path if (s0, hi) == (0.0, S) else PathWindow(path, s0, hi)
+            try:
+                law, jr, samples = _timed(arm, solver, part, q2, q_from, dt)
+            except SingularStartError as exc:
+                if not isinstance(q_from, np.ndarray | list | tuple):
+                    raise
+                # the tool waits at the stretch's first pose while the free joint turns to the
+                # angle the path leaves with, then follows the path
+                q_from = np.asarray(q_from, dtype=np.float64)
+                b = int(pieces[-1].branch[-1]) if pieces else 0
+                why = "the path starts there on a singularity and leaves it with that angle"
+                turn, note = _turn(arm, solver, path, q2, s0, q_from, exc.departs, dt, b, why)
+                pieces.append(turn)
+                notes.append(note)
+                q_from, turns = turn.q[-1], turns + 1
+                continue
+            except SingularCrossingError as exc:
+                s_c = s0 + exc.path_time
+                window = PathWindow(path, s0, s_c)
+                law, jr, samples = _timed(arm, solver, window, q2, q_from, dt)
+                pieces.append(_stretch(law, jr, samples, s0))
+                why = "the path reaches a singularity there and leaves it with that angle"
+                b = int(jr.path.branch[-1])
+                turn, note = _turn(arm, solver, path, q2, s_c, jr.q[-1], exc.departs, dt, b, why)
+                pieces.append(turn)
+                notes.append(note)
+                s0, q_from, turns = s_c, turn.q[-1], turns + 1
+                continue
             pieces.append(_stretch(law, jr, samples, s0))
-            why = "the path reaches a singularity there and leaves it with that angle"
-            b = int(jr.path.branch[-1])
-            turn, note = _turn(arm, solver, path, q2, s_c, jr.q[-1], exc.departs, dt, b, why)
-            pieces.append(turn)
-            notes.append(note)
-            s0, q_from = s_c, turn.q[-1]
-            continue
-        pieces.append(_stretch(law, jr, samples, s0))
-        if pieces[0].jr is None:  # a self-motion at the start: the branch the path starts on
-            first = pieces[0]
-            pieces[0] = replace(first, branch=np.full_like(first.branch, pieces[1].branch[0]))
-        return pieces, notes
-    raise PathContinuityError(
-        f"the path reaches singularities exactly in more than {MAX_CROSSINGS} places; move "
-        "waypoints off them",
-        sample=0,
-        joint=0,
-        step=0.0,
-    )
+            q_from = jr.q[-1]
+            break
+    if pieces[0].jr is None:  # a self-motion at the start: the branch the path starts on
+        first = pieces[0]
+        pieces[0] = replace(first, branch=np.full_like(first.branch, pieces[1].branch[0]))
+    return pieces, notes
 
 
 def retime(
