@@ -211,8 +211,13 @@ def solve_path(
         if resolve[k] or slow_prev:
             q_prev = override[k - 1] if (k - 1) in override else qs[k - 1, i]
             cand = held.solve(
-                T[k], q2, q_ref=q_prev, residual=False, enforce_limits=enforce_limits
-            ).q
+                T[k : k + 1],
+                q2,
+                q_ref=q_prev,
+                residual=False,
+                enforce_limits=enforce_limits,
+                _checked=True,  # T was validated with the batch
+            ).q[0]
             m = _moves(q_prev, cand)
             chosen[k] = i = int(np.argmin(m))
             override[k], step[k] = cand[i], float(m[i])

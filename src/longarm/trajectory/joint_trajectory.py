@@ -307,29 +307,23 @@ def _free_angle_rates(
     twist = np.concatenate([samples.velocity[rows], samples.angular_velocity[rows]], axis=1)
     accel = np.concatenate([samples.acceleration[rows], samples.angular_acceleration[rows]], axis=1)
     free_cols = np.array(FREE_JOINTS)
-    for k, row in enumerate(rows):
-        keep = [
-            c
-            for c, j in enumerate(FREE_JOINTS)
-            if not (wrist[row] and j == 4) and not (shoulder[row] and j == 0)
-        ]
-        Jk = J[k][:, keep]
-        x = np.linalg.lstsq(Jk, twist[k], rcond=None)[0]
-        dq[row, free_cols] = 0.0
-        dq[row, free_cols[keep]] = x
+    # the rows by which free angles they hold (wrist, shoulder or both): one batched
+    # least-squares solve (the pseudo-inverse) per group
+    groups: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    for w, sh in ((True, False), (False, True), (True, True)):
+        sel = np.flatnonzero((wrist[rows] == w) & (shoulder[rows] == sh))
+        cols = [c for c, j in enumerate(FREE_JOINTS) if not (w and j == 4) and not (sh and j == 0)]
+        if sel.size:
+            groups.append((sel, np.array(cols), np.linalg.pinv(J[sel][:, :, cols])))
+    for sel, keep, pinv in groups:
+        dq[rows[sel][:, None], free_cols[None, :]] = 0.0
+        dq[rows[sel][:, None], free_cols[keep][None, :]] = np.einsum("nij,nj->ni", pinv, twist[sel])
     # Jdot dq with the corrected speeds, then the accelerations the same way
     lin, ang = rates.bias([dq[:, j] for j in range(7)])
-    bias = np.stack([*lin, *ang], axis=1)[rows] if np.ndim(lin[0]) else None
-    for k, row in enumerate(rows):
-        keep = [
-            c
-            for c, j in enumerate(FREE_JOINTS)
-            if not (wrist[row] and j == 4) and not (shoulder[row] and j == 0)
-        ]
-        b = accel[k] - (bias[k] if bias is not None else 0.0)
-        x = np.linalg.lstsq(J[k][:, keep], b, rcond=None)[0]
-        ddq[row, free_cols] = 0.0
-        ddq[row, free_cols[keep]] = x
+    b = accel - np.stack([*lin, *ang], axis=1)[rows] if np.ndim(lin[0]) else accel
+    for sel, keep, pinv in groups:
+        ddq[rows[sel][:, None], free_cols[None, :]] = 0.0
+        ddq[rows[sel][:, None], free_cols[keep][None, :]] = np.einsum("nij,nj->ni", pinv, b[sel])
 
 
 def trajectory_report(
