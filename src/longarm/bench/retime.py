@@ -9,9 +9,9 @@ and the trajectory evaluated at the 1 kHz output rate.
 - **toppra** (TOPP-RA, ``ParametrizeConstAccel``, as its docs set it up): velocity and
   acceleration limits only (toppra has no jerk limits); its work is the IK at the path's own
   1 ms samples (12,001: the joint angles only, no rates or report), its ``SplineInterpolator``
-  through them, the parametrisation on
-  ``--gridpoints`` points and the evaluation at 1 kHz. Its duration is the velocity+acceleration
-  optimum on this path: a lower bound for any jerk-limited timing.
+  through them, the parametrisation on ``--gridpoints`` points and the evaluation at 1 kHz. Its
+  duration is the velocity+acceleration optimum on this path: a lower bound for any
+  jerk-limited timing.
 
 Both sides' outputs are checked the same way: peak |dq|, |ddq| over the limits (toppra's own
 derivatives, longarm's chain-rule rates), jerk and every rate again by finite differences of q

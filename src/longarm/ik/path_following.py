@@ -152,6 +152,7 @@ def solve_path(
     )
     qs, n = res.q, T.shape[0]
     flags = res.singularity
+    held = ik.holding()  # the singular samples: the free angle held where the pose allows
 
     # --- the first sample
     q_ref0 = None
@@ -167,17 +168,9 @@ def solve_path(
     elif q_start is not None:
         q_ref0 = as_finite_array(q_start, "q_start", shape=(7,))
         if flags[0].any():
-            qs0 = (
-                ik.holding()
-                .solve(
-                    T[0],
-                    q2,
-                    q_ref=wrap_angle(q_ref0),
-                    residual=False,
-                    enforce_limits=enforce_limits,
-                )
-                .q
-            )
+            qs0 = held.solve(
+                T[0], q2, q_ref=wrap_angle(q_ref0), residual=False, enforce_limits=enforce_limits
+            ).q
             qs = qs.copy()
             qs[0] = qs0
         moves0 = _moves(q_ref0, qs[0])
@@ -201,7 +194,6 @@ def solve_path(
     qj = np.ascontiguousarray(qs.transpose(2, 1, 0))  # (7, 8, n): the IK's own layout
     resolve = np.asarray((flags & _RESOLVE).any(axis=1))
     resolve_at = np.flatnonzero(resolve)
-    held = ik.holding()  # the singular samples: the free angle held where the pose allows
     chosen = np.empty(n, dtype=np.intp)
     step = np.zeros(n)
     chosen[0] = i = slot

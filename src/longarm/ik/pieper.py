@@ -24,7 +24,7 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -184,7 +184,7 @@ class PieperIK:
         self.reach_tol_m = REACH_TOL_M * scale
         self.shoulder_tol_m = SHOULDER_TOL_M * scale
         self.shoulder_lock_m, self.wrist_lock_sin = _SHOULDER_LOCK_M * scale, _WRIST_LOCK_SIN
-        self._length_scale, self._holding = scale, cast("PieperIK | None", None)  # holding()
+        self._holding: PieperIK | None = None  # made by holding()
         dh = data.dh_array
         half = np.pi / 2
         alpha_ok = np.allclose(dh[:, 3], [-half, 0.0, 0.0, 0.0, -half, half, 0.0], atol=1e-15)
@@ -216,7 +216,7 @@ class PieperIK:
         holds the free joint still."""
         if self._holding is None:
             held = copy.copy(self)
-            held.shoulder_lock_m = HOLD_SHOULDER_M * self._length_scale
+            held.shoulder_lock_m = HOLD_SHOULDER_M * self.arm.robot_data.length_scale
             held.wrist_lock_sin, held._holding = HOLD_WRIST_SIN, held
             held._scalar, held._jit_c = type(self._scalar)(held), _jit.constants(held)
             self._holding = held

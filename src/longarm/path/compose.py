@@ -15,7 +15,7 @@ ends at rest only where the path does there (the re-timing uses windows between 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import replace
+from dataclasses import fields, replace
 from typing import Any
 
 import numpy as np
@@ -31,15 +31,8 @@ __all__ = ["JOIN_TOL", "PathSequence", "PathWindow"]
 #: are at rest there within this [m/s, rad/s].
 JOIN_TOL = 1e-9
 
-_FIELDS = (
-    "position",
-    "velocity",
-    "acceleration",
-    "jerk",
-    "quat_wxyz",
-    "angular_velocity",
-    "angular_acceleration",
-)
+#: The per-sample fields of PathSamples besides its times.
+_FIELDS = tuple(f.name for f in fields(PathSamples) if f.name != "t")
 
 
 def _rows(samples: list[PathSamples], order: np.ndarray, t: np.ndarray) -> PathSamples:

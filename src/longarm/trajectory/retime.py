@@ -157,6 +157,16 @@ class PathGeometry:
         return sub.q, sub.dq, sub.ddq, q3
 
 
+def _too_many_crossings() -> PathContinuityError:
+    return PathContinuityError(
+        f"the path reaches singularities exactly in more than {MAX_CROSSINGS} places; move "
+        "waypoints off them",
+        sample=0,
+        joint=0,
+        step=0.0,
+    )
+
+
 def _survey(
     arm: ArmModel, solver: PieperIK, path: ToolPath, q2: float, label: str, s: np.ndarray
 ) -> tuple[np.ndarray, float]:
@@ -183,12 +193,7 @@ def _survey(
         if end is None:
             return np.concatenate(qs), cost
         s0 += end
-    raise PathContinuityError(
-        f"the path reaches singularities exactly in more than {MAX_CROSSINGS} places",
-        sample=0,
-        joint=0,
-        step=0.0,
-    )
+    raise _too_many_crossings()
 
 
 def choose_start(
@@ -309,13 +314,7 @@ def _pieces(
         s0 = lo
         while hi - s0 > MIN_STRETCH_S:
             if turns > MAX_CROSSINGS:
-                raise PathContinuityError(
-                    f"the path reaches singularities exactly in more than {MAX_CROSSINGS} "
-                    "places; move waypoints off them",
-                    sample=0,
-                    joint=0,
-                    step=0.0,
-                )
+                raise _too_many_crossings()
             part = path if (s0, hi) == (0.0, S) else PathWindow(path, s0, hi)
             try:
                 law, jr, samples = _timed(arm, solver, part, q2, q_from, dt)
