@@ -50,3 +50,16 @@ def test_the_stop_on_the_column_axis_example_runs(capsys):
     assert tr.report.feasible
     assert abs(tr.t[-1] - 15.6) < 0.05
     assert any("waits for 7.100 s" in n for n in tr.report.notes)
+
+
+def test_the_stop_on_the_wrist_singularity_example_runs():
+    """The wrist-stop example: in to theta6 = 0, q5 turns, out; the numbers it states are
+    today's."""
+    blocks = _blocks("python")
+    namespace: dict = {}
+    exec(compile(blocks[0], "README.md quick start", "exec"), namespace)
+    exec(compile(blocks[2], "README.md stop on the wrist singularity", "exec"), namespace)
+    tr = namespace["tr"]
+    assert tr.report.feasible
+    assert abs(tr.t[-1] - 10.3) < 0.05
+    assert any("waits for 3.09" in n and "joint 5" in n for n in tr.report.notes), tr.report.notes

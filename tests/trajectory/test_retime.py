@@ -218,22 +218,134 @@ def test_the_stop_costs_the_same_whether_the_path_misses_the_axis_by_rounding(ar
     assert abs(tr.t[-1] - exact.t[-1]) <= 2e-3
 
 
-def test_a_curved_stop_on_the_wrist_singularity_fails_fast_with_a_reason(arm):
-    """Known limit: into the wrist singularity about one axis, out about another (the joint-5
-    axis and the tool axis aligned at the stop). Within ~1e-6 of theta6 = 0 the free angle is
-    known only to rounding / sin(theta6), too coarse for the 1 kHz jerk check; the re-timing
-    says so at once instead of growing its timing without end."""
+#: On the wrist singularity: theta6 = q6 + pi/2 = 0 (joint-5 and tool axes aligned).
+Q_WRIST_SINGULAR = np.array([0.3, 0.0, 0.4, -0.2, 0.7, -np.pi / 2, -0.5])
+
+
+def _wrist_tilts(arm, *axes):
+    """Waypoints at one tool position: the tool tilted 0.3 rad about each tool axis, with the
+    pose on the wrist singularity between them."""
+    from longarm import Waypoint
+    from longarm.geometry import rotations as rot
+
+    T_s = arm.fk(Q_WRIST_SINGULAR)
+    R_s, p = T_s[:3, :3], T_s[:3, 3]
+    on = Waypoint(p, rot.matrix_to_quat_wxyz(R_s))
+    tilted = [
+        Waypoint(p, rot.matrix_to_quat_wxyz(R_s @ rot.exp_so3(0.3 * np.array(a)))) for a in axes
+    ]
+    return on, tilted
+
+
+def _assert_streamable(arm, tr, path):
+    """On the path to ON_PATH_TOL, within every limit on analytic rates and 1 kHz differences,
+    at rest at both ends, feasible."""
+    d, dt = arm.robot_data, 1e-3
+    assert tr.report.feasible, tr.report.notes
+    assert np.abs(arm.fk(tr.q) - path.at(tr.path_time).T_world_tool).max() < ON_PATH_TOL
+    assert np.all(np.diff(tr.path_time) >= 0.0) and tr.path_time[-1] == path.duration
+    q = tr.q[:-1]
+    for k, lim in ((1, d.velocity_limits), (2, d.acceleration_limits), (3, d.jerk_limits)):
+        assert np.max(np.abs(np.diff(q, k, axis=0)) / dt**k / lim) <= 1 + RATIO_TOL
+    for x, lim in ((tr.dq, d.velocity_limits), (tr.ddq, d.acceleration_limits)):
+        assert np.max(np.abs(x) / lim) <= 1 + RATIO_TOL
+    assert np.max(np.abs(tr.dddq) / d.jerk_limits) <= 1 + RATIO_TOL
+    np.testing.assert_allclose(tr.dq[[0, -1]], 0.0, atol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def wrist_stop(arm):
+    """In to the wrist singularity tilting about tool-x, stop, out tilting about tool-y: q5
+    arrives with one angle and leaves with another (a quarter turn apart, q7 back)."""
+    from longarm import PathSequence
+
+    on, (about_x, about_y) = _wrist_tilts(arm, (1, 0, 0), (0, 1, 0))
+    path = PathSequence([BSplinePath([about_x, on], 5.0), BSplinePath([on, about_y], 5.0)])
+    return path, arm.retime(path, 0.0)
+
+
+def test_a_stop_on_the_wrist_singularity_plans_the_self_motion_mid_path(arm, wrist_stop):
+    """The motion stops with the wrist aligned; q5 turns (q7 back) while the tool stands still,
+    then the path goes on; within every limit as streamed, the tool on the path throughout
+    (q5 is held on its own smooth expansion next to the stop, where the IK knows it only to
+    rounding / sin(theta6))."""
+    path, tr = wrist_stop
+    _assert_streamable(arm, tr, path)
+    waiting = np.flatnonzero(np.diff(tr.path_time) == 0.0)
+    assert waiting.size > 1000 and np.all(np.diff(waiting) == 1)
+    assert np.all(tr.path_time[waiting] == 5.0)
+    before, after = tr.q[waiting[0]], tr.q[waiting[-1] + 1]
+    turned = after - before
+    # theta6 = 0 on the front branches (q5 + q7 fixed), pi on the back ones (q5 - q7 fixed)
+    assert abs(turned[4]) > 1.0 and abs(turned[4]) == pytest.approx(abs(turned[6]), abs=1e-9)
+    np.testing.assert_allclose(turned[[0, 1, 2, 3, 5]], 0.0, atol=1e-9)
+    T_stop = path.at(np.array([5.0])).T_world_tool[0]
+    assert np.abs(arm.fk(tr.q[waiting[0] : waiting[-1] + 2]) - T_stop).max() < ON_PATH_TOL
+    assert any(
+        "self-motion at path time 5.000 s" in n and "joint 5" in n and "stops there" in n
+        for n in tr.report.notes
+    ), tr.report.notes
+
+
+@pytest.mark.parametrize("orientation", ["axis-angle", "so3"])
+def test_seeded_stops_on_the_wrist_singularity_are_planned(arm, orientation):
+    """A random pose on the wrist singularity, in tilting about a random tool axis, out about
+    another (seeded): planned, streamable, on the path."""
     from longarm import PathSequence, Waypoint
     from longarm.geometry import rotations as rot
 
-    q_s = np.array([0.3, 0.0, 0.4, -0.2, 0.7, -np.pi / 2, -0.5])  # theta6 = 0
+    rng = np.random.default_rng(20261221 + (orientation == "so3"))
+    q_s = np.zeros(7)
+    q_s[[0, 2, 3, 4, 6]] = rng.uniform([-2, -0.8, 0.4, -2, -2], [2, 0.8, 1.2, 2, 2])
+    q_s[5] = -np.pi / 2  # theta6 = 0; the elbow bent, so the tilted poses stay in reach
     T_s = arm.fk(q_s)
-    R_s, p = T_s[:3, :3], T_s[:3, 3]
-    tilt = [R_s @ rot.exp_so3(np.array(v)) for v in ([0.3, 0, 0], [0, 0.3, 0])]
-    w0, w1, w2 = (Waypoint(p, rot.matrix_to_quat_wxyz(R)) for R in (tilt[0], R_s, tilt[1]))
-    path = PathSequence([BSplinePath([w0, w1], 5.0), BSplinePath([w1, w2], 5.0)])
-    with pytest.raises(InputError, match="cannot be re-timed within reason"):
-        arm.retime(path, 0.0)
+    axes = rng.normal(size=(2, 3)) * [1.0, 1.0, 0.0]
+    tilts = [rng.uniform(0.1, 0.5) * a / np.linalg.norm(a) for a in axes]
+    on = Waypoint(T_s[:3, 3], rot.matrix_to_quat_wxyz(T_s[:3, :3]))
+    w = [Waypoint(T_s[:3, 3], rot.matrix_to_quat_wxyz(T_s[:3, :3] @ rot.exp_so3(v))) for v in tilts]
+    legs = [BSplinePath([w[0], on], 5.0, orientation=orientation)]
+    legs.append(BSplinePath([on, w[1]], 5.0, orientation=orientation))
+    path = PathSequence(legs)
+    tr = arm.retime(path, 0.0)
+    _assert_streamable(arm, tr, path)
+    assert any("self-motion at path time 5.000 s" in n for n in tr.report.notes)
+
+
+def test_a_path_that_ends_on_the_wrist_singularity_retimes_smoothly(arm):
+    """Into theta6 = 0 and rest there: near the end q5 is known only to rounding / sin(theta6);
+    held on its expansion, the 1 kHz differences stay within the jerk limits."""
+    on, (about_x,) = _wrist_tilts(arm, (1, 0, 0))
+    path = BSplinePath([about_x, on], 5.0)
+    tr = arm.retime(path, 0.0)
+    _assert_streamable(arm, tr, path)
+    assert tr.t[-1] < 5.0
+
+
+def test_a_start_on_the_wrist_singularity_from_another_q5_turns_first(arm):
+    """Out of theta6 = 0 from a q_start whose q5 is not the one the path leaves with: the
+    tool waits while q5 turns (q7 back), then follows the path."""
+    on, (about_y,) = _wrist_tilts(arm, (0, 1, 0))
+    path = BSplinePath([on, about_y], 5.0)
+    tr = arm.retime(path, 0.0, q_start=Q_WRIST_SINGULAR)
+    _assert_streamable(arm, tr, path)
+    np.testing.assert_allclose(tr.q[0], Q_WRIST_SINGULAR, atol=1e-12)
+    waiting = np.flatnonzero(np.diff(tr.path_time) == 0.0)
+    assert waiting.size > 100 and waiting[0] == 0
+    assert any("the path starts there on a singularity" in n for n in tr.report.notes)
+
+
+def test_a_rest_just_off_the_wrist_singularity_fails_fast_with_a_reason(arm):
+    """Known limit: at rest 1e-7 rad from theta6 = 0 (not on it) q5 is known only to rounding
+    / 1e-7 and really turns there, so no hold meets the pose and the 1 kHz jerk check cannot
+    pass: the re-timing says so at once instead of growing its timing without end."""
+    from longarm import Waypoint
+    from longarm.geometry import rotations as rot
+
+    on, (about_x,) = _wrist_tilts(arm, (1, 0, 0))
+    R_near = rot.quat_wxyz_to_matrix(on.quat_wxyz) @ rot.exp_so3(np.array([1e-7, 0.0, 0.0]))
+    near = Waypoint(on.position, rot.matrix_to_quat_wxyz(R_near))
+    with pytest.raises(InputError, match="within about 1e-5 of the wrist singularity"):
+        arm.retime(BSplinePath([about_x, near], 5.0), 0.0)
 
 
 def test_a_path_sequence_stops_at_its_joins_and_each_leg_is_timed_alone(arm):

@@ -139,13 +139,14 @@ def _pose(T, c, q2, ref0, ref4, enforce, residual, q, f, u):
             w02, w12, w22 = cp * m02 - sp * r22, -sp * m02 - cp * r22, m12
             w00, w10, w20 = cp * m00 - sp * r20, -sp * m00 - cp * r20, m10
             sb = math.sqrt(w02 * w02 + w12 * w12)
-            b = math.atan2(sb, w22)
-            if sb < wrist_lock:
+            if sb < wrist_lock:  # held: q6 is the tilt along the reference q5, signed
                 a = ref4 + off4
                 ca, sa = math.cos(a), math.sin(a)
+                sh6 = ca * w02 + sa * w12
             else:
-                a, ca, sa = math.atan2(w12, w02), w02 / sb, w12 / sb
-            cc = math.atan2(ca * w10 - sa * w00, w22 * (ca * w00 + sa * w10) - sb * w20)
+                a, ca, sa, sh6 = math.atan2(w12, w02), w02 / sb, w12 / sb, sb
+            b = math.atan2(sh6, w22)
+            cc = math.atan2(ca * w10 - sa * w00, w22 * (ca * w00 + sa * w10) - sh6 * w20)
             q4 = th4 - off3
             if not -3.0 < q3 < 3.0:
                 q3 -= two_pi * math.ceil((q3 - pi) / two_pi)

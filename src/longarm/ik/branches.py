@@ -53,7 +53,8 @@ SHOULDER_LOCK_M = 1e-13
 #: error only where a path really passes that close to the axis in another direction: at most
 #: 2e-7 m (scaled with the arm's reach). The wrist's stays the plain lock: on a curved approach
 #: into the wrist singularity q5 really turns, and a wider lock would cut that turn off with a
-#: jump of its rate.
+#: jump of its rate; next to a rest on the wrist singularity, q5 follows its own expansion
+#: instead (:mod:`longarm.ik.wrist_hold`). Held, q6 is the tilt along the held q5, signed.
 HOLD_WRIST_SIN = 1e-13
 HOLD_SHOULDER_M = 1e-7
 _WRIST_LOCK_SIN = WRIST_LOCK_SIN
@@ -117,3 +118,17 @@ def unreachable_error(k, T, reason, excess, single, enforce_limits) -> Unreachab
             + " / ".join(parts)
         )
     return UnreachableError(msg, value=k if not single else T[k], field="T_world_tool")
+
+
+def _shoulder_rotation(c1, s1, rot):
+    """Entries of Rz(-theta1) R_world_tool the wrist needs, from ``rot`` = (r00, r02, r10, r12,
+    r20, r22) of R_world_tool: (m00, m02, m10, m12, r20, r22). Shared by both elbows."""
+    r00, r02, r10, r12, r20, r22 = rot
+    return (
+        c1 * r00 + s1 * r10,
+        c1 * r02 + s1 * r12,
+        c1 * r10 - s1 * r00,
+        c1 * r12 - s1 * r02,
+        r20,
+        r22,
+    )

@@ -12,11 +12,11 @@ solved in closed form, for every branch at once and for a whole batch of poses:
 
 Eight slots, index ``4 * shoulder + 2 * elbow + wrist``; labels in :data:`BRANCH_LABELS`.
 
-Numerics (tolerances are scaled to a 15 m arm): the elbow's sine comes from Heron's formula (no
-``acos`` near the stretched or folded arm); q7 is computed from the residual rotation once q5
-and q6 are known, so the pose is reproduced to rounding even within 1e-7 rad of the wrist
-singularity. Exactly at a singularity the free angle (q1 with A on the joint-1 axis, q5 with the
-wrist aligned) is taken from a reference (within wider locks in path following: ``holding``).
+Numerics (tolerances scaled to a 15 m arm): the elbow's sine by Heron's formula (no ``acos``
+near the stretched or folded arm); q7 from the residual rotation once q5 and q6 are known, so the
+pose is met to rounding even within 1e-7 rad of the wrist singularity. At a singularity the free
+angle (q1 with A on the joint-1 axis, q5 with the wrist aligned; then q6 is the signed tilt along
+that q5) comes from a reference (within the wider locks of ``holding`` in path following).
 """
 
 from __future__ import annotations
@@ -60,6 +60,7 @@ from longarm.ik.branches import (
     SINGULAR_SIN_TOL,
     IKFailure,
     Singularity,
+    _shoulder_rotation,
     branch_index,
     unreachable_error,
     wrap_angle,
@@ -184,7 +185,7 @@ class PieperIK:
         self.reach_tol_m = REACH_TOL_M * scale
         self.shoulder_tol_m = SHOULDER_TOL_M * scale
         self.shoulder_lock_m, self.wrist_lock_sin = _SHOULDER_LOCK_M * scale, _WRIST_LOCK_SIN
-        self._holding: PieperIK | None = None  # made by holding()
+        self._held: dict[float, PieperIK] = {}  # made by holding(), shared by the copies
         dh = data.dh_array
         half = np.pi / 2
         alpha_ok = np.allclose(dh[:, 3], [-half, 0.0, 0.0, 0.0, -half, half, 0.0], atol=1e-15)
@@ -210,17 +211,18 @@ class PieperIK:
         self._q2_canonical = {a: a for a in self.joint2_angles}
         self._jit_c = _jit.constants(self)  # the compiled kernels' constants (ik.jit)
 
-    def holding(self) -> PieperIK:
-        """This solver with the path follower's locks (``branches.HOLD_SHOULDER_M``,
-        ``HOLD_WRIST_SIN``): a path meant to reach a singularity, which misses it by rounding,
-        holds the free joint still."""
-        if self._holding is None:
+    def holding(self, wrist_lock_sin: float = HOLD_WRIST_SIN) -> PieperIK:
+        """This solver with the path follower's locks (``branches.HOLD_SHOULDER_M``, and
+        ``wrist_lock_sin``): a path meant to reach a singularity, which misses it by rounding,
+        holds the free joint still. ``wrist_lock_sin`` > 1 holds q5 at its reference always."""
+        held = self._held.get(wrist_lock_sin)
+        if held is None:
             held = copy.copy(self)
             held.shoulder_lock_m = HOLD_SHOULDER_M * self.arm.robot_data.length_scale
-            held.wrist_lock_sin, held._holding = HOLD_WRIST_SIN, held
+            held.wrist_lock_sin = wrist_lock_sin
             held._scalar, held._jit_c = type(self._scalar)(held), _jit.constants(held)
-            self._holding = held
-        return self._holding
+            self._held[wrist_lock_sin] = held
+        return held
 
     def check_q2(self, q2: float) -> float:
         """The robot's joint-2 angle within :data:`~longarm.ik.branches.Q2_TOL` of ``q2`` [rad]
@@ -545,20 +547,6 @@ def _shoulder(xp, ik: PieperIK, q2, th1, c1, s1, px, py, pz):
     )
 
 
-def _shoulder_rotation(c1, s1, rot):
-    """Entries of Rz(-theta1) R_world_tool the wrist needs, from ``rot`` = (r00, r02, r10, r12,
-    r20, r22) of R_world_tool: (m00, m02, m10, m12, r20, r22). Shared by both elbows."""
-    r00, r02, r10, r12, r20, r22 = rot
-    return (
-        c1 * r00 + s1 * r10,
-        c1 * r02 + s1 * r12,
-        c1 * r10 - s1 * r00,
-        c1 * r12 - s1 * r02,
-        r20,
-        r22,
-    )
-
-
 def _elbow_wrist(xp, ik: PieperIK, q2, shoulder, elbow, ref5, sh, rot):
     """One elbow branch of a shoulder branch and both wrist solutions, elementwise.
 
@@ -587,14 +575,15 @@ def _elbow_wrist(xp, ik: PieperIK, q2, shoulder, elbow, ref5, sh, rot):
     w02, w12, w22 = cp * m02 - sp * r22, -sp * m02 - cp * r22, m12
     w00, w10, w20 = cp * m00 - sp * r20, -sp * m00 - cp * r20, m10
     sb = xp.hypot(w02, w12)
-    b = xp.atan2(sb, w22)
     locked = sb < ik.wrist_lock_sin
     a_ref, ca_ref, sa_ref = ref5
     sbs = xp.maximum(sb, _TINY)
     a = xp.where(locked, a_ref, xp.atan2(w12, w02))
     ca, sa = xp.where(locked, ca_ref, w02 / sbs), xp.where(locked, sa_ref, w12 / sbs)
+    sh6 = xp.where(locked, ca * w02 + sa * w12, sb)  # held: the tilt along theta5, signed
+    b = xp.atan2(sh6, w22)
     # theta7 from the residual rotation Ry(-b) Rz(-a) W: exact pose even when sin(b) is tiny
-    c = xp.atan2(ca * w10 - sa * w00, w22 * (ca * w00 + sa * w10) - sb * w20)
+    c = xp.atan2(ca * w10 - sa * w00, w22 * (ca * w00 + sa * w10) - sh6 * w20)
     q_a = (th1 - off[0], q2, th3 - off[2], th4 - off[3], a - off[4], b - off[5], c - off[6])
     q_b = (q_a[0], q2, q_a[2], q_a[3], a + (math.pi - off[4]), -b - off[5], c + (math.pi - off[6]))
     return q_a, q_b, sb

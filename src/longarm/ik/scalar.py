@@ -216,13 +216,14 @@ class ScalarKernel:
                 w02, w12, w22 = cp * m02 - sp * r22, -sp * m02 - cp * r22, m12
                 w00, w10, w20 = cp * m00 - sp * r20, -sp * m00 - cp * r20, m10
                 sb = sqrt(w02 * w02 + w12 * w12)
-                b = atan2(sb, w22)
-                if sb < self.wrist_lock_sin:
+                if sb < self.wrist_lock_sin:  # held: q6 is the tilt along the reference q5, signed
                     a = ref4 + off4
                     ca, sa = cos(a), sin(a)
+                    sh6 = ca * w02 + sa * w12
                 else:
-                    a, ca, sa = atan2(w12, w02), w02 / sb, w12 / sb
-                c = atan2(ca * w10 - sa * w00, w22 * (ca * w00 + sa * w10) - sb * w20)
+                    a, ca, sa, sh6 = atan2(w12, w02), w02 / sb, w12 / sb, sb
+                b = atan2(sh6, w22)
+                c = atan2(ca * w10 - sa * w00, w22 * (ca * w00 + sa * w10) - sh6 * w20)
                 q4 = th4 - off3
                 if not -3.0 < q3 < 3.0:
                     q3 -= _TWO_PI * ceil((q3 - _PI) / _TWO_PI)

@@ -184,21 +184,25 @@ def joint_rates(
     *,
     max_step: float,
     ik_path: IKPathResult | None = None,
+    wrist_held: np.ndarray | None = None,
+    q5_rates: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> JointRates:
     """q by the IK path (or the given ``ik_path`` on these samples), dq and ddq through the
-    Jacobian, at every sample (see the module)."""
+    Jacobian, at every sample (see the module). Where the IK holds q5 its rate is zero; at the
+    samples of the mask ``wrist_held`` (N,) q5 has the derivatives ``q5_rates`` (zero if
+    None), and the other joints take the rest of the twist."""
     T = samples.T_world_tool
     path = solve_path(solver, T, q2, q_start, max_step=max_step) if ik_path is None else ik_path
     q = path.q
     n = q.shape[0]
     kin = arm.batch_kinematics(q)  # one pass of the chain, as vectors of length N
     z, p, frames = kin.chain_arrays()
-    rates = WristRates(z, p, frames[TOOL_FRAME][1], ARM_JOINTS, WRIST_JOINTS)
     v, w = samples.velocity.T, samples.angular_velocity.T
     a, alpha = samples.acceleration.T, samples.angular_acceleration.T
     dq = np.zeros((n, 7))
     ddq = np.zeros((n, 7))
     with np.errstate(all="ignore"):  # near a singularity the rates are huge: reported, not hidden
+        rates = WristRates(z, p, frames[TOOL_FRAME][1], ARM_JOINTS, WRIST_JOINTS)
         x = rates.solve(list(v), list(w))
         for col, j in enumerate(FREE_JOINTS):
             dq[:, j] = x[col]
@@ -211,9 +215,12 @@ def joint_rates(
         inv_frobenius = rates.inverse_frobenius()
     p_wrist = np.stack(p[WRIST_JOINTS[0]], axis=1)
     held = solver.holding()  # the locks the path follower holds free angles with
-    _free_angle_rates(
-        arm, rates, q, p_wrist, samples, dq, ddq, held.shoulder_lock_m, held.wrist_lock_sin
-    )
+    off6 = arm.robot_data.dh_array[5, 0]
+    wrist = np.abs(np.sin(q[:, 5] + off6)) < held.wrist_lock_sin
+    if wrist_held is not None:
+        wrist |= wrist_held
+    shoulder = np.hypot(p_wrist[:, 0], p_wrist[:, 1]) < held.shoulder_lock_m
+    _free_angle_rates(rates, wrist, shoulder, samples, dq, ddq, q5_rates)
     return JointRates(
         q=q,
         dq=dq,
@@ -283,23 +290,18 @@ def take_samples(jr: JointRates, idx: np.ndarray) -> JointRates:
 
 
 def _free_angle_rates(
-    arm: ArmModel,
     rates: WristRates,
-    q: np.ndarray,
-    p_wrist: np.ndarray,
+    wrist: np.ndarray,
+    shoulder: np.ndarray,
     samples: PathSamples,
     dq: np.ndarray,
     ddq: np.ndarray,
-    shoulder_lock_m: float,
-    wrist_lock_sin: float,
+    q5_rates: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> None:
-    """At samples where the path follower holds a free angle (|sin theta6| below
-    ``wrist_lock_sin``: q5; the wrist centre within ``shoulder_lock_m`` of the joint-1 axis:
-    q1), its rate is zero and the other joints solve the twist by least squares (the system is
-    consistent there); dq, ddq are fixed in place."""
-    off6 = arm.robot_data.dh_array[5, 0]
-    wrist = np.abs(np.sin(q[:, 5] + off6)) < wrist_lock_sin
-    shoulder = np.hypot(p_wrist[:, 0], p_wrist[:, 1]) < shoulder_lock_m
+    """At samples where the path follower holds a free angle (``wrist`` (N,): q5; ``shoulder``
+    (N,): q1, the wrist centre on the joint-1 axis), its rate is zero (q5's: ``q5_rates``, its
+    first and second derivatives (N,) each, where given) and the other joints solve the rest of
+    the twist by least squares (the system is consistent there); dq, ddq are fixed in place."""
     rows = np.flatnonzero(wrist | shoulder)
     if rows.size == 0:
         return
@@ -307,6 +309,10 @@ def _free_angle_rates(
     twist = np.concatenate([samples.velocity[rows], samples.angular_velocity[rows]], axis=1)
     accel = np.concatenate([samples.acceleration[rows], samples.angular_acceleration[rows]], axis=1)
     free_cols = np.array(FREE_JOINTS)
+    d5, dd5 = (np.zeros(rows.size),) * 2 if q5_rates is None else (x[rows] for x in q5_rates)
+    d5, dd5 = np.where(wrist[rows], d5, 0.0), np.where(wrist[rows], dd5, 0.0)
+    J5 = J[:, :, FREE_JOINTS.index(4)]
+    twist = twist - J5 * d5[:, None]  # the held q5's share of the twist
     # the rows by which free angles they hold (wrist, shoulder or both): one batched
     # least-squares solve (the pseudo-inverse) per group
     groups: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
@@ -318,12 +324,15 @@ def _free_angle_rates(
     for sel, keep, pinv in groups:
         dq[rows[sel][:, None], free_cols[None, :]] = 0.0
         dq[rows[sel][:, None], free_cols[keep][None, :]] = np.einsum("nij,nj->ni", pinv, twist[sel])
+    dq[rows[wrist[rows]], 4] = d5[wrist[rows]]
     # Jdot dq with the corrected speeds, then the accelerations the same way
     lin, ang = rates.bias([dq[:, j] for j in range(7)])
     b = accel - np.stack([*lin, *ang], axis=1)[rows] if np.ndim(lin[0]) else accel
+    b = b - J5 * dd5[:, None]
     for sel, keep, pinv in groups:
         ddq[rows[sel][:, None], free_cols[None, :]] = 0.0
         ddq[rows[sel][:, None], free_cols[keep][None, :]] = np.einsum("nij,nj->ni", pinv, b[sel])
+    ddq[rows[wrist[rows]], 4] = dd5[wrist[rows]]
 
 
 def trajectory_report(

@@ -17,6 +17,8 @@ Jacobian's derivative, without forming it.
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 
 from longarm.kinematics.chain import Vec3, cross, jacobian_columns, jacobian_dot_columns
@@ -69,7 +71,7 @@ def _times_skew(m: Mat3, r: Vec3) -> Mat3:
 
 
 def _frob2(m: Mat3) -> np.ndarray:
-    return sum(x * x for row in m for x in row)
+    return cast(np.ndarray, sum(x * x for row in m for x in row))
 
 
 class WristRates:

@@ -4,7 +4,8 @@ The tool stays on the geometric path exactly; only the timing changes. With ``s`
 the original path (its *path time*), the joint path ``q(s)`` comes from the analytic IK on the
 path's poses, its first and second derivatives in s from the Jacobian (:func:`joint_rates`), and
 the third by differences of the analytic second one (between the samples where they are dense,
-as at the output; else a central difference of step :data:`THIRD_DERIVATIVE_STEP`). The timing
+as at the output; else a central difference of step :data:`THIRD_DERIVATIVE_STEP`): all in
+:class:`~longarm.trajectory.path_geometry.PathGeometry`. The timing
 law ``s(t)`` (:mod:`longarm.trajectory.timing`) is the fastest that keeps every joint within its
 velocity, acceleration and jerk limits, rest to rest; the streamed trajectory at the output rate
 is then, by the chain rule,
@@ -23,7 +24,9 @@ free angle than it arrived with (:class:`~longarm.errors.SingularCrossingError`;
 :class:`~longarm.path.compose.PathSequence` in to the column axis and out another way), the
 path is cut there into stretches timed from rest to rest, and between them the free joint turns
 with the tool standing still (:mod:`longarm.trajectory.self_motion`), timed by the same law; so
-at a singular start from a ``q_start`` with another free angle.
+at a singular start from a ``q_start`` with another free angle. Next to a stop (or an end) on
+the wrist singularity, where the IK knows q5 only to rounding / sin(theta6), q5 is held on its
+own smooth expansion (:mod:`longarm.ik.wrist_hold`), so the 1 kHz differences stay smooth.
 """
 
 from __future__ import annotations
@@ -43,17 +46,16 @@ from longarm.errors import (
     SingularStartError,
     UnreachableError,
 )
-from longarm.ik.path_following import FAMILY_SWITCH_STEP, solve_path_refined
+from longarm.ik.branches import wrap_angle
 from longarm.ik.reachability import explain_unreachable
 from longarm.path.compose import PathWindow
 from longarm.trajectory.joint_trajectory import (
     FREE_JOINTS,
     JointRates,
     JointTrajectory,
-    joint_rates,
-    take_samples,
     trajectory_report,
 )
+from longarm.trajectory.path_geometry import THIRD_DERIVATIVE_STEP, PathGeometry
 from longarm.trajectory.self_motion import plan_self_motion, rates_of
 from longarm.trajectory.timing import TimingLaw, retime_joint_path
 
@@ -64,97 +66,18 @@ if TYPE_CHECKING:
 
 __all__ = ["THIRD_DERIVATIVE_STEP", "PathGeometry", "choose_start", "retime"]
 
-#: Step of the central difference of q'' that gives q''' [s of path time]: truncation
-#: ~ h^2 q^(5) (features 0.01 s wide near the paper's wrist pass) against rounding ~ eps q''/h.
-THIRD_DERIVATIVE_STEP = 1e-5
-#: Samples this close in path time [s] are dense enough for the third derivative by
-#: differences of the analytic second derivative between them; sparser ones get the central
-#: difference of step THIRD_DERIVATIVE_STEP.
-DENSE_SPACING = 0.05
-#: Largest joint move between the IK samples of the geometry [rad]; a larger one is refined by
-#: inserting samples between the two (near-singular passages).
-GEOMETRY_MAX_STEP = 0.05
 #: Path-time step of the branch survey [s] (refined locally where it must be).
 SURVEY_DT = 1e-2
 #: Path-time step of the explanation when no branch follows the path [s].
 EXPLAIN_DT = 1e-3
 #: Most exact singular crossings (self-motions) planned along one path.
 MAX_CROSSINGS = 50
+#: A stretch starts in a wrist hold at the q5 it is given when the two differ by less than this
+#: times the hold's band [rad] (the orientation error that costs); else the free joint turns.
+PIN_TOL = 1e-10
 #: A stretch of the path shorter than this [s of path time] between a crossing and the next
 #: stop is not timed (the tool is there already, to far below the IK's tolerances).
 MIN_STRETCH_S = 1e-9
-
-
-class PathGeometry:
-    """``geometry(s) -> (q, q', q'', q''')`` of a tool path through the IK, for sorted path times
-    s (M,) [s]; the joint path starts at ``q_start`` (a configuration or branch label)."""
-
-    def __init__(
-        self,
-        arm: ArmModel,
-        solver: PieperIK,
-        path: ToolPath,
-        q2: float,
-        q_start: np.ndarray | str | None,
-    ) -> None:
-        self.arm, self.solver, self.path, self.q2 = arm, solver, path, q2
-        self.q_start = q_start
-        self.last: tuple[np.ndarray, JointRates] | None = None
-        self.last_samples: tuple[np.ndarray, PathSamples] | None = None
-
-    def rates(self, s: np.ndarray) -> JointRates:
-        """q, q', q'' (path-time derivatives) at sorted path times, refining locally where a
-        joint would move more than :data:`GEOMETRY_MAX_STEP` between two of them."""
-        s = np.asarray(s, dtype=np.float64)
-        evaluated: list[PathSamples] = []
-
-        def poses_at(times: np.ndarray) -> np.ndarray:
-            evaluated[:] = [self.path.at(times)]  # the last grid's samples are kept
-            return evaluated[0].T_world_tool
-
-        _, asked, ik = solve_path_refined(
-            self.solver, poses_at, s, self.q2, self.q_start, max_step=GEOMETRY_MAX_STEP
-        )
-        samples = evaluated[0]
-        if asked.all():
-            self.last_samples = (s, samples)
-        jr = joint_rates(
-            self.arm,
-            self.solver,
-            samples,
-            self.q2,
-            self.q_start,
-            max_step=FAMILY_SWITCH_STEP,
-            ik_path=ik,
-        )
-        if not asked.all():
-            jr = take_samples(jr, np.flatnonzero(asked))
-        return jr
-
-    def __call__(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        s = np.asarray(s, dtype=np.float64)
-        steps = np.diff(s)
-        if s.shape[0] >= 3 and np.all(steps > 0) and steps.max() <= DENSE_SPACING:
-            # dense samples (the output): the third derivative by second-order differences of
-            # the analytic second derivative between them
-            jr = self.rates(s)
-            q3 = np.gradient(jr.ddq, s, axis=0, edge_order=2)
-            self.last = (s, jr)
-            return jr.q, jr.dq, jr.ddq, q3
-        end = float(self.path.duration)
-        h = THIRD_DERIVATIVE_STEP * max(end, 1.0)
-        lo = np.clip(s - h, 0.0, end)
-        hi = np.clip(s + h, 0.0, end)
-        stack = np.unique(np.concatenate([lo, s, hi]))  # sorted, for the branch continuity
-        jr = self.rates(stack)
-        i_lo, i_s, i_hi = (np.searchsorted(stack, x) for x in (lo, s, hi))
-        width = (hi - lo)[:, None]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            q3 = (jr.ddq[i_hi] - jr.ddq[i_lo]) / np.where(width > 0, width, np.nan)
-        q3 = np.nan_to_num(q3, nan=0.0)
-        sub = take_samples(jr, i_s)
-        self.last = (s, sub)
-        return sub.q, sub.dq, sub.ddq, q3
 
 
 def _too_many_crossings() -> PathContinuityError:
@@ -181,12 +104,13 @@ def _survey(
         times = np.concatenate([[0.0], s[s > s0] - s0])
         rest = path if s0 == 0.0 else PathWindow(path, s0, S)
         try:
-            jr = PathGeometry(arm, solver, rest, q2, q_from_).rates(times)
+            jr = PathGeometry(arm, solver, rest, q2, q_from_, hold_wrist=False).rates(times)
             end = None
         except SingularCrossingError as exc:
             end = exc.path_time
             times = np.append(times[times < end], end)
-            jr = PathGeometry(arm, solver, PathWindow(path, s0, s0 + end), q2, q_from_).rates(times)
+            window = PathWindow(path, s0, s0 + end)
+            jr = PathGeometry(arm, solver, window, q2, q_from_, hold_wrist=False).rates(times)
             q_from_ = exc.departs
         qs.append(jr.q)
         cost += float(np.sum(np.diff(times) * np.max(np.abs(jr.dq[1:]) / vel, axis=1)))
@@ -292,6 +216,40 @@ def _turn(
     return _Piece(law, q, np.full(m, s_at), np.full(m, branch), ()), note
 
 
+def _start_of(
+    arm: ArmModel,
+    path: ToolPath,
+    s0: float,
+    geometry: PathGeometry,
+    q_from: np.ndarray | str,
+    dt: float,
+    branch: int,
+    why: str,
+) -> list[tuple[_Piece, str]]:
+    """Start the stretch of ``geometry`` (from path time ``s0`` [s] of ``path``) at ``q_from``.
+
+    The stretch leaves with ``geometry.q_start`` (the configuration the path leaves a singular
+    start with, or ``q_from`` itself), q5 taken from its wrist hold if it starts in one: where
+    that differs from ``q_from``, the free joint turns first (the self-motion and its note are
+    returned). Then the stretch starts from where the turn ends, its hold at that q5."""
+    if not isinstance(q_from, np.ndarray):
+        return []
+    hold = next((h for h in geometry.wrist_holds() if not h.at_end), None)
+    leaves = np.array(geometry.q_start, dtype=np.float64)
+    if hold is not None:
+        leaves[4] = float(hold.angle(hold.s_end))
+    turns = []
+    if np.max(np.abs(wrap_angle(leaves - q_from))) * (hold.band if hold else 1.0) > PIN_TOL:
+        turns.append(
+            _turn(arm, geometry.solver, path, geometry.q2, s0, q_from, leaves, dt, branch, why)
+        )
+        q_from = turns[0][0].q[-1]
+    geometry.q_start = q_from
+    if hold is not None:
+        geometry.pin_start(float(q_from[4]))
+    return turns
+
+
 def _pieces(
     arm: ArmModel,
     solver: PieperIK,
@@ -309,39 +267,54 @@ def _pieces(
     stops = sorted(float(x) for x in getattr(path, "joins", ()) if 0.0 < float(x) < S)
     bounds = [0.0, *stops, S]
     q_from: np.ndarray | str = q_start
-    turns = 0
+    if isinstance(q_from, list | tuple):
+        q_from = np.asarray(q_from, dtype=np.float64)
+    reach = "the path reaches a singularity there and leaves it with that angle"
+
+    def leave(s0: float) -> str:
+        where = "starts" if s0 == 0.0 else "stops"
+        return f"the path {where} there on a singularity and leaves it with that angle"
+
+    def start(
+        s0: float, geometry: PathGeometry, q: np.ndarray | str, b: int, why: str
+    ) -> np.ndarray | str:
+        """Start ``geometry``'s stretch from ``q`` (see _start_of); where it starts from."""
+        for piece, note in _start_of(arm, path, s0, geometry, q, dt, b, why):
+            if sum(p.jr is None for p in pieces) >= MAX_CROSSINGS:
+                raise _too_many_crossings()
+            pieces.append(piece)
+            notes.append(note)
+        after = geometry.q_start
+        return after if isinstance(after, np.ndarray) else q
+
     for lo, hi in itertools.pairwise(bounds):
         s0 = lo
+        ahead: PathGeometry | None = None  # made while planning the turn into this stretch
         while hi - s0 > MIN_STRETCH_S:
-            if turns > MAX_CROSSINGS:
-                raise _too_many_crossings()
             part = path if (s0, hi) == (0.0, S) else PathWindow(path, s0, hi)
+            geometry = ahead if ahead is not None else PathGeometry(arm, solver, part, q2, q_from)
+            ahead = None
+            b = int(pieces[-1].branch[-1]) if pieces else 0
             try:
-                law, jr, samples = _timed(arm, solver, part, q2, q_from, dt)
+                q_from = start(s0, geometry, q_from, b, leave(s0))
+                law, jr, samples = _timed(geometry, dt)
             except SingularStartError as exc:
-                if not isinstance(q_from, np.ndarray | list | tuple):
+                if not isinstance(q_from, np.ndarray):
                     raise
                 # the tool waits at the stretch's first pose while the free joint turns to the
                 # angle the path leaves with, then follows the path
-                q_from = np.asarray(q_from, dtype=np.float64)
-                b = int(pieces[-1].branch[-1]) if pieces else 0
-                why = "the path starts there on a singularity and leaves it with that angle"
-                turn, note = _turn(arm, solver, path, q2, s0, q_from, exc.departs, dt, b, why)
-                pieces.append(turn)
-                notes.append(note)
-                q_from, turns = turn.q[-1], turns + 1
+                ahead = PathGeometry(arm, solver, part, q2, exc.departs)
+                q_from = start(s0, ahead, q_from, b, leave(s0))
                 continue
             except SingularCrossingError as exc:
                 s_c = s0 + exc.path_time
-                window = PathWindow(path, s0, s_c)
-                law, jr, samples = _timed(arm, solver, window, q2, q_from, dt)
+                window = PathGeometry(arm, solver, PathWindow(path, s0, s_c), q2, q_from)
+                window.inherit_start(geometry)
+                start(s0, window, q_from, b, leave(s0))
+                law, jr, samples = _timed(window, dt)
                 pieces.append(_stretch(law, jr, samples, s0))
-                why = "the path reaches a singularity there and leaves it with that angle"
-                b = int(jr.path.branch[-1])
-                turn, note = _turn(arm, solver, path, q2, s_c, jr.q[-1], exc.departs, dt, b, why)
-                pieces.append(turn)
-                notes.append(note)
-                s0, q_from, turns = s_c, turn.q[-1], turns + 1
+                ahead = PathGeometry(arm, solver, PathWindow(path, s_c, hi), q2, exc.departs)
+                s0, q_from = s_c, start(s_c, ahead, jr.q[-1], int(jr.path.branch[-1]), reach)
                 continue
             pieces.append(_stretch(law, jr, samples, s0))
             q_from = jr.q[-1]
@@ -407,18 +380,10 @@ def retime(
     return _joined(arm, path, q2, pieces, notes, dt)
 
 
-def _timed(
-    arm: ArmModel,
-    solver: PieperIK,
-    path: ToolPath,
-    q2: float,
-    q_start: np.ndarray | str,
-    dt: float,
-) -> tuple[TimingLaw, JointRates, PathSamples]:
-    """The timing law along the path from ``q_start``, the joint rates and the path samples at
-    its output samples."""
-    geometry = PathGeometry(arm, solver, path, q2, q_start)
-    data = arm.robot_data
+def _timed(geometry: PathGeometry, dt: float) -> tuple[TimingLaw, JointRates, PathSamples]:
+    """The timing law along the geometry's path, the joint rates and the path samples at its
+    output samples."""
+    path, data = geometry.path, geometry.arm.robot_data
     free = list(FREE_JOINTS)
 
     def free_geometry(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

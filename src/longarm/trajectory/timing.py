@@ -414,8 +414,10 @@ def retime_joint_path(
             raise InputError(
                 f"the path cannot be re-timed within reason: its timing would take {T:.4g} s "
                 f"against a velocity+acceleration optimum of {lower:.4g} s (the joint path "
-                "turns faster or rougher somewhere than the timing resolves, as near a stop "
-                "exactly on the wrist singularity); move the waypoints off the singularity",
+                "turns faster or rougher somewhere than the timing resolves, as where it comes "
+                "to rest within about 1e-5 of the wrist singularity without reaching it, where "
+                "q5 is known only to rounding / sin(theta6)); move such waypoints onto the "
+                "singularity or off it",
                 value=T,
                 field="path",
             )
