@@ -61,5 +61,5 @@ def test_the_stop_on_the_wrist_singularity_example_runs():
     exec(compile(blocks[2], "README.md stop on the wrist singularity", "exec"), namespace)
     tr = namespace["tr"]
     assert tr.report.feasible
-    assert abs(tr.t[-1] - 10.3) < 0.05
+    assert abs(tr.t[-1] - 8.0) < 0.05
     assert any("waits for 3.09" in n and "joint 5" in n for n in tr.report.notes), tr.report.notes

@@ -132,3 +132,29 @@ def test_no_hold_on_a_path_that_lies_on_the_singularity(arm):
     ik = solve_path(arm.ik_solver, T, 0.0, q[0])
     for at_end in (False, True):
         assert find_wrist_hold(arm.ik_solver, lambda t: T, s, ik, 0.0, at_end=at_end) is None
+
+
+def test_a_hold_at_a_rest_comes_to_rest_with_the_path(arm):
+    """Where the path stops on the singularity, the hold is the quartic that continues q5 C2 at
+    the edge and has zero first and second derivatives at the end (the joint path at rest)."""
+    path = _tilt_path(arm, (0.6, 0.8, 0.0), into=True)
+    solver = arm.ik_solver
+    s = np.linspace(0.0, path.duration, 257)
+
+    def poses(t):
+        return path.at(t).T_world_tool
+
+    ik = solve_path(solver, poses(s), 0.0, "front/up/flip")
+    plain = find_wrist_hold(solver, poses, s, ik, 0.0, at_end=True)
+    hold = find_wrist_hold(solver, poses, s, ik, 0.0, at_end=True, rest=True)
+    assert plain is not None and hold is not None and len(hold.coef) == 5
+    assert hold.error_rad <= HOLD_POSE_TOL
+    d1, d2 = hold.rates(np.array([hold.s_end]))
+    assert abs(d1[0]) < 1e-12 and abs(d2[0]) < 1e-10
+    # C1 with the IK's q5 at the edge (by differences just outside it)
+    h = 1e-4 * (hold.s_end - hold.s_edge)
+    x = hold.s_edge - np.array([2 * h, h, 0.0])
+    q5 = solve_path(solver, poses(x), 0.0, ik.q[np.searchsorted(s, x[0]) - 1]).q[:, 4]
+    assert abs(q5[-1] - float(hold.angle(x[-1]))) < 1e-10
+    slope = (3 * q5[2] - 4 * q5[1] + q5[0]) / (2 * h)
+    assert slope == pytest.approx(float(hold.rates(x[-1:])[0][0]), rel=1e-3, abs=1e-8)

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from longarm.errors import InputError
-from longarm.trajectory.timing import TimingLaw, _ratio, retime_joint_path
+from longarm.trajectory.timing import TimingLaw, retime_joint_path
+from longarm.trajectory.timing_checks import ratio as _ratio
 
 RATIO_TOL = 1e-9  # every limit ratio must be <= 1 + this
 CHAIN_TOL = 5e-5  # |dq - central difference of q| relative to the velocity limit (O(dt^2))
@@ -290,3 +291,60 @@ def test_geometry_called_sorted():
     for s in seen:
         assert s.ndim == 1 and s.size >= 3 and np.all(np.diff(s) > 0)
         assert s[0] >= 0 and s[-1] <= S
+
+
+def rest_path(D: tuple[float, ...] = (0.1, -0.25), S: float = 5.0):
+    """q_i(s) = D_i p(s / S) with the septic smoothstep p (q', q'', q''' zero at both ends): a
+    short move at rest at both ends, like a B-spline leg."""
+    D_ = np.asarray(D)
+
+    def geometry(s):
+        u = np.asarray(s)[:, None] / S
+        p = 35 * u**4 - 84 * u**5 + 70 * u**6 - 20 * u**7
+        p1 = (140 * u**3 - 420 * u**4 + 420 * u**5 - 140 * u**6) / S
+        p2 = (420 * u**2 - 1680 * u**3 + 2100 * u**4 - 840 * u**5) / S**2
+        p3 = (840 * u - 5040 * u**2 + 8400 * u**3 - 4200 * u**4) / S**3
+        return D_ * p, D_ * p1, D_ * p2, D_ * p3
+
+    return geometry, S, D_.size
+
+
+def test_a_short_move_at_rest_takes_its_own_timing_stretched():
+    """Jerk-dominated and at rest at both ends: the path's own timing stretched by one factor
+    beats the moving average of the vel + acc optimum, meets every limit as streamed, and is
+    the smallest such stretch to within the headroom and one output step."""
+    geometry, S, n = rest_path()
+    vel, acc, jerk = np.full(n, 0.4), np.full(n, 0.25), np.full(n, 1.0)
+    law = retime_joint_path(geometry, S, vel, acc, jerk)
+    averaged = retime_joint_path(geometry, S, vel, acc, jerk, window=2 * 0.25 / 1.0)
+    assert math.isnan(law.window) and not math.isnan(averaged.window)
+    assert law.duration < averaged.duration
+    r = independent_ratios(law, vel, acc, jerk, 1e-3)
+    assert max(r.values()) <= 1.0 + RATIO_TOL and max(law.worst_ratio.values()) <= 1.0
+    s = np.linspace(0.0, S, 20001)
+    _, q1, q2, q3 = geometry(s)
+    k = max(
+        np.max(np.abs(q1) / vel),
+        np.sqrt(np.max(np.abs(q2) / acc)),
+        np.cbrt(np.max(np.abs(q3) / jerk)),
+    )
+    assert k * S * (1 - 1e-6) <= law.duration <= k * S / 0.999 + 1e-3 + 1e-9
+    assert law.s[0] == 0.0 and law.s[-1] == S and np.all(np.diff(law.s) > 0)
+    np.testing.assert_allclose(law.t, np.arange(law.t.size) * 1e-3, rtol=0, atol=1e-12)
+    for x in (law.dq, law.ddq):
+        assert np.all(x[[0, -1]] == 0.0)
+    np.testing.assert_allclose(np.diff(law.s), law.sd[:-1] * 1e-3, rtol=1e-9)
+
+
+def test_the_own_timing_needs_rest_at_both_ends_and_a_shorter_result():
+    from longarm.trajectory.timing_uniform import stretched_own_timing
+
+    lim = np.array([[0.4], [0.25], [1.0]])
+    moving, S = line_path(0.3, 2.0)  # q' = 0.15 at both ends: not at rest
+    s = np.linspace(0.0, S, 101)
+    assert stretched_own_timing(moving, S, moving(s), lim, 1e-3, math.inf) is None
+    geometry, S, _ = rest_path((0.1,))
+    s = np.linspace(0.0, S, 101)
+    own = stretched_own_timing(geometry, S, geometry(s), lim, 1e-3, math.inf)
+    assert own is not None
+    assert stretched_own_timing(geometry, S, geometry(s), lim, 1e-3, own[0] - 1e-3) is None

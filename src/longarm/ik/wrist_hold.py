@@ -6,13 +6,14 @@ to rest on the singularity (a stop mid-path, or its start or end) samples it eve
 that jitter, seen by a 1 kHz jerk check as ``~5 * noise / dt^3``, is above the joint's jerk limit
 within sin(theta6) ~ 1e-6 of it, however slowly the arm moves there.
 
-So within a band ``sin(theta6) < H`` next to such an end, q5 follows its own Taylor expansion
-to second order about the band's edge (value and path-time derivatives there, by central
-differences of the IK: the path's q5 is C2 across the edge, so its acceleration is continuous)
-and q6, q7 are solved for the pose with that q5 (q6 signed: the tilt along q5, see
-:mod:`longarm.ik.pieper`). The expansion costs an orientation error of ``sin(theta6)
-|sin(q5_exact - q5_taylor)|`` [rad]: q5 is a smooth function of path time up to the end, so
-that error is tiny. The band is the widest of :data:`HOLD_BANDS` whose error, measured on probes
+So within a band ``sin(theta6) < H`` next to such an end, q5 follows a polynomial in path
+time that continues it with its value and first two derivatives at the band's edge (central
+differences of the IK, Richardson-extrapolated: the joint path is C2 across the edge), of second
+order, or of fourth where the path comes to rest at that end, the hold then at rest there too;
+q6, q7 are solved for the pose with that q5 (q6 signed: the tilt along q5, see
+:mod:`longarm.ik.pieper`). The hold costs an orientation error of ``sin(theta6)
+|sin(q5_exact - q5_held)|`` [rad]: q5 is a smooth function of path time up to the end, so that
+error is tiny. The band is the widest of :data:`HOLD_BANDS` whose error, measured on probes
 log-spaced towards the end, stays within :data:`HOLD_POSE_TOL`; none is taken when even the
 narrowest fails (the end is then left to the plain IK).
 """
@@ -23,6 +24,7 @@ from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.polynomial import polynomial as P
 
 from longarm.ik.branches import wrap_angle
 from longarm.ik.path_following import FAMILY_SWITCH_STEP, IKPathResult, solve_path
@@ -52,17 +54,15 @@ _ALWAYS = 2.0
 
 @dataclass(frozen=True)
 class WristHold:
-    """q5 held on its expansion about path time ``s_edge`` [s] (value ``q5`` [rad], path-time
-    derivatives ``dq5`` [rad/s], ``ddq5`` [rad/s^2]) from there to the path's end ``s_end``
-    (``at_end``) or from its start ``s_end`` to there; ``band`` is sin(theta6) at the edge,
-    ``error_rad`` the worst orientation error of the hold on the probes [rad]."""
+    """q5 held on a polynomial in ``x = s - s_edge`` (coefficients ``coef``, lowest first) from
+    path time ``s_edge`` [s] to the path's end ``s_end`` (``at_end``) or from its start
+    ``s_end`` to there; ``band`` is sin(theta6) at the edge, ``error_rad`` the worst orientation
+    error of the hold on the probes [rad]."""
 
     at_end: bool
     s_edge: float
     s_end: float
-    q5: float
-    dq5: float
-    ddq5: float
+    coef: tuple[float, ...]
     band: float
     error_rad: float
 
@@ -72,17 +72,30 @@ class WristHold:
 
     def angle(self, s: np.ndarray | float) -> np.ndarray:
         """The held q5 at path times ``s`` [rad], and :meth:`rates` its derivatives."""
-        x = np.asarray(s, dtype=np.float64) - self.s_edge
-        return self.q5 + x * (self.dq5 + 0.5 * x * self.ddq5)
+        return P.polyval(np.asarray(s, dtype=np.float64) - self.s_edge, self.coef)
 
     def rates(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """dq5/ds [rad/s] and d2q5/ds2 [rad/s^2] of the held q5 at path times ``s``."""
         x = np.asarray(s, dtype=np.float64) - self.s_edge
-        return self.dq5 + x * self.ddq5, np.full_like(x, self.ddq5)
+        d1 = P.polyder(self.coef)
+        return P.polyval(x, d1), P.polyval(x, P.polyder(d1))
 
     def shifted(self, q5_at_end: float) -> WristHold:
         """This hold moved by a constant so that it is ``q5_at_end`` at ``s_end``."""
-        return replace(self, q5=self.q5 + (q5_at_end - float(self.angle(self.s_end))))
+        c0 = self.coef[0] + (q5_at_end - float(self.angle(self.s_end)))
+        return replace(self, coef=(c0, *self.coef[1:]))
+
+
+def _expansion(a0: float, a1: float, a2: float, length: float, rest: bool) -> tuple[float, ...]:
+    """Coefficients of q5's hold from its value and derivatives at the edge: second order, or,
+    where the path comes to rest at the end ``length`` [s] away, the quartic that also has
+    zero first and second derivatives there (so the joint path is at rest there too)."""
+    if not rest:
+        return (a0, a1, 0.5 * a2)
+    L = length
+    m = np.array([[3.0 * L**2, 4.0 * L**3], [6.0 * L, 12.0 * L**2]])
+    c3, c4 = np.linalg.solve(m, [-a1 - a2 * L, -a2])
+    return (a0, a1, 0.5 * a2, float(c3), float(c4))
 
 
 def find_wrist_hold(
@@ -93,10 +106,12 @@ def find_wrist_hold(
     q2: float,
     *,
     at_end: bool,
+    rest: bool = False,
 ) -> WristHold | None:
     """The hold next to the end (``at_end``) or the start of the IK ``path`` at the sorted path
     times ``grid`` [s] (``poses_at(times) -> (M, 4, 4)``), or None when that end is not within
-    the widest band of the wrist singularity or no band meets :data:`HOLD_POSE_TOL`."""
+    the widest band of the wrist singularity or no band meets :data:`HOLD_POSE_TOL`. ``rest``:
+    the path is at rest at that end (the hold then comes to rest there too)."""
     off6 = float(solver.offsets[5])
     sb = np.abs(np.sin(path.q[:, 5] + off6))
     order = np.arange(sb.shape[0])[::-1] if at_end else np.arange(sb.shape[0])
@@ -125,9 +140,8 @@ def find_wrist_hold(
         d1 = ((q5[1] - q5[2]) / (2.0 * h), (q5[3] - q5[4]) / (4.0 * h))
         d2 = ((q5[1] + q5[2] - 2.0 * q5[0]) / h**2, (q5[3] + q5[4] - 2.0 * q5[0]) / (4.0 * h**2))
         dq5, ddq5 = (4.0 * d1[0] - d1[1]) / 3.0, (4.0 * d2[0] - d2[1]) / 3.0
-        hold = WristHold(
-            at_end, s_e, end, float(q5[0]), float(dq5), float(ddq5), float(sbc[first]), 0.0
-        )
+        coef = _expansion(float(q5[0]), float(dq5), float(ddq5), end - s_e, rest)
+        hold = WristHold(at_end, s_e, end, coef, float(sbc[first]), 0.0)
         miss = hold.angle(times[first:]) - chain[first:, 4]
         error = float(np.max(sbc[first:] * np.abs(np.sin(miss))))
         if error <= HOLD_POSE_TOL:

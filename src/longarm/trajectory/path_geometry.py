@@ -39,6 +39,8 @@ DENSE_SPACING = 0.05
 GEOMETRY_MAX_STEP = 0.05
 #: Path times at which the IK path is surveyed for wrist holds (refined where it must be).
 HOLD_SURVEY = 257
+#: The path counts as at rest at an end below this speed there [m/s and rad/s].
+REST_SPEED = 1e-12
 
 
 class PathGeometry:
@@ -73,9 +75,21 @@ class PathGeometry:
             grid, _, ik = solve_path_refined(
                 self.solver, self._poses, s, self.q2, self.q_start, max_step=GEOMETRY_MAX_STEP
             )
+            ends = self.path.at(np.array([0.0, float(self.path.duration)]))
+            speed = np.hypot(
+                np.linalg.norm(ends.velocity, axis=1), np.linalg.norm(ends.angular_velocity, axis=1)
+            )
             found = (
-                find_wrist_hold(self.solver, self._poses, grid, ik, self.q2, at_end=end)
-                for end in (False, True)
+                find_wrist_hold(
+                    self.solver,
+                    self._poses,
+                    grid,
+                    ik,
+                    self.q2,
+                    at_end=end,
+                    rest=speed[i] <= REST_SPEED,
+                )
+                for i, end in enumerate((False, True))
             )
             self._holds = tuple(h for h in found if h is not None)
         return self._holds

@@ -208,10 +208,11 @@ def _turn(
     T = path.at(np.array([s_at])).T_world_tool[0]
     law, q = plan_self_motion(arm, solver, T, q2, q_from, q_to, dt=dt)
     m = q.shape[0]
-    j = int(np.argmax(np.abs(q[-1] - q_from)))
+    j = 0 if abs(q[-1, 0] - q_from[0]) > abs(q[-1, 4] - q_from[4]) else 4  # the free joint
     note = (
         f"self-motion at path time {s_at:.3f} s: the tool waits for {law.duration:.3f} s while "
-        f"joint {j + 1} turns from {q_from[j]:.4g} to {q[-1, j]:.4g} rad ({why})"
+        f"joint {j + 1} turns from {q_from[j]:.4g} to {q[-1, j]:.4g} rad, joint 7 with it "
+        f"({why})"
     )
     return _Piece(law, q, np.full(m, s_at), np.full(m, branch), ()), note
 

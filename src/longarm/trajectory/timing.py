@@ -38,6 +38,9 @@ Method (see :func:`retime_joint_path`):
    (a velocity-limited arc is straight in sigma, so the average keeps it), the backbone's speed
    capped where the geometry's own jerk term would use half a limit
    (:mod:`longarm.trajectory.timing_sigma`), and the shorter kept.
+6. **The path's own timing.** For a path at rest at both ends, its own timing stretched by the
+   one factor that meets every limit (:mod:`longarm.trajectory.timing_uniform`) is taken when
+   it is shorter and holds on the streamed samples (short moves, where the jerk rules).
 """
 
 from __future__ import annotations
@@ -52,7 +55,9 @@ import numpy as np
 from longarm.errors import InputError
 from longarm.trajectory import timing_sigma
 from longarm.trajectory.timing_average import Backbone, EndWindow, moving_average
+from longarm.trajectory.timing_checks import KINDS, chain_rates, fd_ratios, ratio
 from longarm.trajectory.timing_reach import greatest_profile, range_min
+from longarm.trajectory.timing_uniform import stretched_own_timing
 
 __all__ = ["GeometryFn", "TimingLaw", "retime_joint_path"]
 
@@ -101,7 +106,6 @@ END_JERK_FACTOR = 1.25
 #: shorter kept: a sharp velocity dip (a near-singular pass) bends s*(t) on a time scale far
 #: below the window; in sigma it is straight
 SIGMA_TRIGGER = 1.2
-_KINDS = ("velocity", "acceleration", "jerk")
 
 
 @dataclass(frozen=True)
@@ -111,7 +115,10 @@ class TimingLaw:
     Attributes:
         t: (M,) k * dt from 0; t[-1] = duration (an exact multiple of dt).
         s: (M,) path parameter, non-decreasing, s[0] = 0, s[-1] = S exactly.
-        sd, sdd, sddd: (M,) its first three time derivatives (closed form, not differenced).
+        sd, sdd, sddd: (M,) its first three time derivatives (closed form, not differenced);
+            0 at both ends, except for a path's own timing stretched (``window`` NaN, see
+            :mod:`longarm.trajectory.timing_uniform`): sd = 1/k throughout, the joints at rest
+            at the ends by the path's own rest.
         q, dq, ddq, dddq: (M, n) joint positions and rates at the samples (chain rule).
         duration: T [s].
         worst_ratio: max over joints and samples of |dq|/v, |ddq|/a, |dddq|/j ("velocity",
@@ -119,7 +126,8 @@ class TimingLaw:
             same limits ("fd_velocity", "fd_acceleration", "fd_jerk").
         lower_bound: duration of the velocity + acceleration optimum on the same grid, with the
             full limits (no jerk limit): no timing meeting the limits is shorter (up to the grid).
-        window: the averaging window tau in the middle of the path [s] (the ends' is shorter).
+        window: the averaging window tau in the middle of the path [s] (the ends' is shorter;
+            NaN for the path's own timing stretched).
         n_grid: nodes of the s-grid; rounds: backbone solves; geometry_calls; solve_time [s].
     """
 
@@ -287,18 +295,6 @@ def _dilate_ends(q1: np.ndarray, q2: np.ndarray, vel: np.ndarray) -> tuple[np.nd
 # -- checks -------------------------------------------------------------------------------------
 
 
-def _rates(q1, q2, q3, sd, sdd, sddd):
-    sd_, sdd_, sddd_ = sd[:, None], sdd[:, None], sddd[:, None]
-    return q1 * sd_, q1 * sdd_ + q2 * sd_**2, q1 * sddd_ + 3.0 * q2 * sd_ * sdd_ + q3 * sd_**3
-
-
-def _ratio(x: np.ndarray, lim: np.ndarray) -> np.ndarray:
-    """(M,) max over joints of |x| / lim, NaN-safe: a NaN or inf rate gives inf."""
-    r = np.abs(x) / lim
-    r = np.where(np.isfinite(r), r, np.inf)
-    return np.max(r, axis=1)
-
-
 def _proxy_geometry(grid_s, gq1, gq2, gq3, s):
     """q', q'', q''' at s from the grid's values (q''' linear between nodes)."""
     k = np.clip(np.searchsorted(grid_s, s, side="right") - 1, 0, grid_s.size - 2)
@@ -429,18 +425,18 @@ def retime_joint_path(
         s[0], s[-1] = 0.0, S
         sd[0] = sd[-1] = sdd[0] = sdd[-1] = 0.0
         pq1, pq2, pq3 = _proxy_geometry(gs, gq1, gq2, gq3, s)
-        rates = _rates(pq1, pq2, pq3, sd, sdd, sddd)
-        ratios = [_ratio(r, lm) for r, lm in zip(rates, lim, strict=True)]
-        worst = {k: float(np.max(r)) for k, r in zip(_KINDS, ratios, strict=True)}
+        rates = chain_rates(pq1, pq2, pq3, sd, sdd, sddd)
+        ratios = [ratio(r, lm) for r, lm in zip(rates, lim, strict=True)]
+        worst = {k: float(np.max(r)) for k, r in zip(KINDS, ratios, strict=True)}
         exact = None
         if max(worst.values()) <= TARGET_RATIO * (1 + 1e-6) or rounds == max_rounds:
             exact_checks += 1
             q, q1, q2, q3 = geo(s)
-            exact = _rates(q1, q2, q3, sd, sdd, sddd)
-            ratios = [_ratio(r, lm) for r, lm in zip(exact, lim, strict=True)]
-            fd = _fd_ratios(q, dt, lim)
-            worst = {k: float(np.max(r)) for k, r in zip(_KINDS, ratios, strict=True)}
-            worst.update({f"fd_{k}": float(np.max(r)) for k, r in zip(_KINDS, fd, strict=True)})
+            exact = chain_rates(q1, q2, q3, sd, sdd, sddd)
+            ratios = [ratio(r, lm) for r, lm in zip(exact, lim, strict=True)]
+            fd = fd_ratios(q, dt, lim)
+            worst = {k: float(np.max(r)) for k, r in zip(KINDS, ratios, strict=True)}
+            worst.update({f"fd_{k}": float(np.max(r)) for k, r in zip(KINDS, fd, strict=True)})
             # a finite-difference excess counts against the sample it starts at
             for i in range(3):
                 ratios[i] = np.maximum(ratios[i], fd[i])
@@ -467,6 +463,10 @@ def retime_joint_path(
         geo.calls += alt_calls
         if alt is not None and alt[0] < T:
             T, s, sd, sdd, sddd, q, (dq, ddq, dddq), worst, tau = alt
+    if window is None and _stretch == 0.0 and _beat == math.inf:
+        own = stretched_own_timing(geo, S, (gs, gq1, gq2, gq3), lim, dt, T)
+        if own is not None:
+            T, s, sd, sdd, sddd, q, (dq, ddq, dddq), worst, tau = own
     t = np.arange(s.size) * dt
     t[-1] = T
     return TimingLaw(
@@ -529,8 +529,8 @@ def _choose_ends(bb, grid, lim, wm, tau_full, dt) -> tuple[float, float]:
                 t = bb.T + w - np.arange(0.0, w + b0 + d, h)
             s, sd, sdd, sddd, _, _ = moving_average(bb, t, win)
             p1, p2, p3 = _proxy_geometry(gs, gq1, gq2, gq3, np.clip(s, 0.0, bb.S))
-            rates = _rates(p1, p2, p3, sd, sdd, sddd)
-            r = float(np.max(_ratio(rates[2], lim[2])))
+            rates = chain_rates(p1, p2, p3, sd, sdd, sddd)
+            r = float(np.max(ratio(rates[2], lim[2])))
             if frac == END_FRACTION:
                 worst, w_side = END_JERK_FACTOR * max(r, TARGET_RATIO), w
             elif r <= worst:
@@ -538,19 +538,6 @@ def _choose_ends(bb, grid, lim, wm, tau_full, dt) -> tuple[float, float]:
                 break
         out.append(w_side)
     return out[0], out[1]
-
-
-def _fd_ratios(q: np.ndarray, dt: float, lim: np.ndarray) -> list[np.ndarray]:
-    """(M,) ratios of the first three finite differences of q at dt (uniform grid) to the
-    limits, padded at the end so that entry k is the difference starting at sample k."""
-    out = []
-    d = q
-    M = q.shape[0]
-    for k in range(3):
-        d = np.diff(d, axis=0)
-        r = _ratio(d / dt ** (k + 1), lim[k])
-        out.append(np.concatenate([r, np.zeros(M - r.size)]))
-    return out
 
 
 def _repair(s_lo, s_hi, gs, ratios, v_scale, a_scale, slack, stretch=0.0) -> None:
