@@ -1,4 +1,4 @@
-"""q5 held still near an end of a path that stops on the wrist singularity.
+"""q5 held on a smooth continuation next to an end of a path that rests on the wrist singularity.
 
 Near theta6 = 0 the IK knows q5 only to the rounding of the wrist rotation's entries divided by
 sin(theta6): about 1e-16 / sin(theta6) [rad], independently at every sample. A path that comes
