@@ -311,6 +311,20 @@ def test_seeded_stops_on_the_wrist_singularity_are_planned(arm, orientation):
     assert any("self-motion at path time 5.000 s" in n for n in tr.report.notes)
 
 
+def test_a_stop_on_the_wrist_singularity_that_leaves_the_way_it_came_needs_no_turn(arm):
+    """In about tool-x and back out the same way: q5 leaves with the angle it arrived with (the
+    hold pins it), so the motion stops and goes back without a self-motion."""
+    from longarm import PathSequence
+
+    on, (about_x,) = _wrist_tilts(arm, (1, 0, 0))
+    path = PathSequence([BSplinePath([about_x, on], 5.0), BSplinePath([on, about_x], 5.0)])
+    tr = arm.retime(path, 0.0)
+    _assert_streamable(arm, tr, path)
+    assert not any("self-motion" in n for n in tr.report.notes), tr.report.notes
+    k = int(np.flatnonzero(tr.path_time == 5.0)[0])
+    np.testing.assert_allclose(tr.dq[k], 0.0, atol=1e-12)
+
+
 def test_a_path_that_ends_on_the_wrist_singularity_retimes_smoothly(arm):
     """Into theta6 = 0 and rest there: near the end q5 is known only to rounding / sin(theta6);
     held on its expansion, the 1 kHz differences stay within the jerk limits."""
