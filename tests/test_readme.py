@@ -39,14 +39,19 @@ def test_readme_figures_exist():
         assert (ROOT / name).is_file(), name
 
 
-def test_the_stop_on_the_column_axis_example_runs(capsys):
-    """The re-timing section's example: in to the column axis, a self-motion, out; the
-    numbers it states are today's."""
+def _run_after_quick_start(index: int, name: str):
+    """The README's python block ``index`` run after the quick start; its ``tr``."""
     blocks = _blocks("python")
     namespace: dict = {}
     exec(compile(blocks[0], "README.md quick start", "exec"), namespace)
-    exec(compile(blocks[1], "README.md stop on the column axis", "exec"), namespace)
-    tr = namespace["tr"]
+    exec(compile(blocks[index], f"README.md {name}", "exec"), namespace)
+    return namespace["tr"]
+
+
+def test_the_stop_on_the_column_axis_example_runs(capsys):
+    """The re-timing section's example: in to the column axis, a self-motion, out; the
+    numbers it states are today's."""
+    tr = _run_after_quick_start(1, "stop on the column axis")
     assert tr.report.feasible
     assert abs(tr.t[-1] - 15.6) < 0.05
     assert any("waits for 7.100 s" in n for n in tr.report.notes)
@@ -55,11 +60,7 @@ def test_the_stop_on_the_column_axis_example_runs(capsys):
 def test_the_stop_on_the_wrist_singularity_example_runs():
     """The wrist-stop example: in to theta6 = 0, q5 turns, out; the numbers it states are
     today's."""
-    blocks = _blocks("python")
-    namespace: dict = {}
-    exec(compile(blocks[0], "README.md quick start", "exec"), namespace)
-    exec(compile(blocks[2], "README.md stop on the wrist singularity", "exec"), namespace)
-    tr = namespace["tr"]
+    tr = _run_after_quick_start(2, "stop on the wrist singularity")
     assert tr.report.feasible
     assert abs(tr.t[-1] - 8.0) < 0.05
     assert any("waits for 3.09" in n and "joint 5" in n for n in tr.report.notes), tr.report.notes

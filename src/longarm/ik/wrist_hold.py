@@ -27,7 +27,7 @@ import numpy as np
 from numpy.polynomial import polynomial as P
 
 from longarm.ik.branches import wrap_angle
-from longarm.ik.path_following import FAMILY_SWITCH_STEP, IKPathResult, solve_path
+from longarm.ik.path_following import FAMILY_SWITCH_STEP, IKPathResult, _moves, solve_path
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -177,9 +177,7 @@ def apply_wrist_holds(
     sols = always.solve(
         T_world_tool[rows], q2, q_ref=wrap_angle(ref[rows]), residual=False, on_unreachable="nan"
     ).q
-    d = wrap_angle(sols - ref[rows][:, None, :])
-    moves = np.where(np.isnan(d), np.inf, np.abs(d)).max(axis=2)
-    pick = np.argmin(moves, axis=1)
+    pick = np.argmin(_moves(ref[rows][:, None, :], sols), axis=1)
     q = path.q.copy()
-    q[rows] = ref[rows] + d[np.arange(rows.size), pick]
+    q[rows] = ref[rows] + wrap_angle(sols[np.arange(rows.size), pick] - ref[rows])
     return replace(path, q=q), held, (dq5, ddq5)

@@ -68,14 +68,16 @@ class PathGeometry:
         (:mod:`longarm.ik.wrist_hold`): found once, on the IK path at :data:`HOLD_SURVEY`
         path times, so every evaluation holds alike (none when ``hold_wrist`` is False, or
         when no IK branch at either end pose is within the widest band)."""
-        if self._holds is None and not (self.hold_wrist and self._near_wrist_singularity()):
+        if self._holds is not None:
+            return self._holds
+        ends = self.path.at(np.array([0.0, float(self.path.duration)])) if self.hold_wrist else None
+        if ends is None or not self._near_wrist_singularity(ends.T_world_tool):
             self._holds = ()
-        if self._holds is None:
+        else:
             s = np.linspace(0.0, float(self.path.duration), HOLD_SURVEY)
             grid, _, ik = solve_path_refined(
                 self.solver, self._poses, s, self.q2, self.q_start, max_step=GEOMETRY_MAX_STEP
             )
-            ends = self.path.at(np.array([0.0, float(self.path.duration)]))
             speed = np.hypot(
                 np.linalg.norm(ends.velocity, axis=1), np.linalg.norm(ends.angular_velocity, axis=1)
             )
@@ -104,8 +106,8 @@ class PathGeometry:
             start = [h for h in other._holds if not h.at_end]
             self._holds = (*start, *(h for h in self.wrist_holds() if h.at_end))
 
-    def _near_wrist_singularity(self) -> bool:
-        ends = self._poses(np.array([0.0, float(self.path.duration)]))
+    def _near_wrist_singularity(self, ends: np.ndarray) -> bool:
+        """Whether any IK branch at the end poses ``ends`` (2, 4, 4) is within the widest band."""
         q6 = self.solver.solve(ends, self.q2, residual=False, on_unreachable="nan").q[..., 5]
         with np.errstate(invalid="ignore"):
             return bool(np.any(np.abs(np.sin(q6 + self.solver.offsets[5])) < HOLD_BANDS[0]))
